@@ -1,0 +1,1 @@
+"""Baseline LQ pitch controller with unit-gain feedforward and integral action (pure numpy/scipy)."""

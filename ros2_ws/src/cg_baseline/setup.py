@@ -1,0 +1,30 @@
+"""Install cg_baseline (ament_python)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'cg_baseline'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='cg-mrac developers',
+    maintainer_email='dev@cg-mrac.invalid',
+    description='Baseline LQ + integral pitch controller and its node.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'baseline_node = cg_baseline.baseline_node:main',
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""Scenarios, the in-process closed-loop simulator, bringup, recording, analysis and studies."""

@@ -1,0 +1,37 @@
+"""Print the paper-reproduction metrics table (in-process simulation); --json writes it too."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cg_bringup.paper import Check, reproduce
+
+__all__ = ['format_table', 'main']
+
+
+def format_table(checks: list[Check]) -> str:
+    """Markdown table of the checks."""
+    lines = ['| check | value | requirement | ok |', '|---|---:|---|---|']
+    for c in checks:
+        lines.append(f'| {c.name} | {c.value:.4g} {c.unit} | {c.requirement} | '
+                     f'{"yes" if c.ok else "NO"} |')
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog='paper_repro', description=__doc__)
+    parser.add_argument('--json', type=Path, metavar='PATH', help='also write the metrics as JSON')
+    args = parser.parse_args(argv)
+    checks = reproduce()
+    print(format_table(checks))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps([c.as_dict() for c in checks], indent=2) + '\n')
+        print(f'metrics written to {args.json}')
+    return 0 if all(c.ok for c in checks) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

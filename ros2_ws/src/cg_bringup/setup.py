@@ -1,0 +1,37 @@
+"""Install cg_bringup (ament_python)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'cg_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='cg-mrac developers',
+    maintainer_email='dev@cg-mrac.invalid',
+    description='Scenarios, simulator, bringup, recording, analysis and study tools.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'reference_node = cg_bringup.reference_node:main',
+            'supervisor = cg_bringup.supervisor:main',
+            'recorder = cg_bringup.recorder_node:main',
+            'replay = cg_bringup.replay_node:main',
+            'analyse = cg_bringup.analyse:main',
+            'study = cg_bringup.study:main',
+            'demo = cg_bringup.demo:main',
+            'paper_repro = cg_bringup.paper_repro:main',
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""Robust MRAC augmentation of the baseline pitch controller (pure numpy/scipy)."""

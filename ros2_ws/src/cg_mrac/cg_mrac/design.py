@@ -1,0 +1,62 @@
+"""MRAC design quantities in z = T x = [alpha, alpha_dot] coordinates (the paper, section 2).
+
+With the design model (A, B0) (force row of B zeroed), alpha_dot = a11 alpha + a12 q, so
+T = [[1, 0], [a11, a12]]. The reference model is the nominal closed loop in z coordinates,
+A_m = T (A - B0 K) T^-1, B_m = T B0 F, and B_z = T B0 = [0, b2_z]^T is the input direction.
+P solves the Lyapunov equation A_m^T P + P A_m = -Q_lyap.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from cg_baseline.design import BaselineDesign, design_baseline
+from cg_plant.validation import as_finite_array
+
+__all__ = ['MracDesign', 'design_mrac']
+
+
+@dataclass(frozen=True)
+class MracDesign:
+    """Matrices of the MRAC design (all in z coordinates except T).
+
+    Attributes
+    ----------
+    T : (2, 2) z = T x.
+    A_m, B_m : (2, 2), (2, 1) reference model z_m_dot = A_m z_m + B_m r.
+    B_z : (2, 1) nominal input direction T B0 (B~0 in the paper).
+    P : (2, 2) Lyapunov solution, symmetric positive definite.
+    Q_lyap : (2, 2) the Q used for P.
+    sgn_lambda : sign of the unknown input effectiveness (+1: the elevator keeps its sign).
+    """
+
+    T: np.ndarray
+    A_m: np.ndarray
+    B_m: np.ndarray
+    B_z: np.ndarray
+    P: np.ndarray
+    Q_lyap: np.ndarray
+    sgn_lambda: float = 1.0
+
+    @property
+    def PB(self) -> np.ndarray:
+        """P B_z as a flat (2,) vector: e^T P B_z is the scalar that drives every update."""
+        return (self.P @ self.B_z)[:, 0]
+
+
+def design_mrac(baseline: BaselineDesign | None = None, q_lyap=None) -> MracDesign:
+    """Build T, the reference model and P from a baseline design; ``q_lyap`` defaults to I."""
+    bl = baseline if baseline is not None else design_baseline()
+    Q = np.eye(2) if q_lyap is None else as_finite_array('q_lyap', q_lyap, (2, 2))
+    if not scipy.linalg.issymmetric(Q, rtol=1e-12) or np.min(np.linalg.eigvalsh(Q)) <= 0:
+        raise ValueError(f'q_lyap must be symmetric positive definite; found {Q.tolist()}')
+    T = np.array([[1.0, 0.0], [bl.A[0, 0], bl.A[0, 1]]])
+    T_inv = np.linalg.inv(T)
+    A_m = T @ bl.A_cl @ T_inv
+    B_m = T @ bl.B_cl
+    B_z = T @ bl.B0
+    P = scipy.linalg.solve_continuous_lyapunov(A_m.T, -Q)
+    P = 0.5 * (P + P.T)
+    return MracDesign(T=T, A_m=A_m, B_m=B_m, B_z=B_z, P=P, Q_lyap=Q, sgn_lambda=1.0)

@@ -1,0 +1,1 @@
+"""Linearised ADMIRE pitch-axis plant with a moving centre of gravity (pure numpy/scipy)."""

@@ -1,0 +1,34 @@
+"""The graph's topic names and the named fields of each message (the one place they are written).
+
+Every sample travels as a stamped sensor_msgs/JointState used as a named vector: ``name`` holds
+the field names below and ``position`` their values (SI units), ``header.stamp`` = simulation
+time of the sample. This lives in cg_plant because every other package depends on it.
+"""
+from __future__ import annotations
+
+__all__ = ['FIELDS', 'NODE_NAMES', 'TOPICS']
+
+#: Topic name -> (message type, purpose).
+TOPICS: dict[str, tuple[str, str]] = {
+    '/plant/state': ('sensor_msgs/msg/JointState', 'sensed state y_k at t_k'),
+    '/plant/applied': ('sensor_msgs/msg/JointState', 'input applied over [t_k, t_k+dt], truth'),
+    '/reference': ('sensor_msgs/msg/JointState', 'alpha command r_k'),
+    '/baseline/output': ('sensor_msgs/msg/JointState', 'u_bl_k and the nominal y_ref_k'),
+    '/mrac/output': ('sensor_msgs/msg/JointState', 'u_ad_k, gains, model-following error'),
+    '/clock': ('rosgraph_msgs/msg/Clock', 'simulation time (lock-step)'),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', 'health of every node'),
+}
+
+#: Topic -> the ``name`` entries of its JointState, in order.
+FIELDS: dict[str, tuple[str, ...]] = {
+    '/plant/state': ('alpha', 'q'),
+    '/plant/applied': ('u', 'u_bl', 'u_ad', 'alpha_true', 'q_true', 'cg_s'),
+    '/reference': ('r',),
+    '/baseline/output': ('u_bl', 'y_ref', 'integral'),
+    '/mrac/output': ('u_ad', 'K_alpha', 'K_alphadot', 'K_r', 'e_alpha', 'e_alphadot', 'e_norm',
+                     'in_deadzone', 'projecting'),
+}
+
+#: Default node names (``ros2 param set /mrac ...``).
+NODE_NAMES = {'plant': 'plant', 'baseline': 'baseline', 'mrac': 'mrac', 'reference': 'reference',
+              'recorder': 'recorder'}

@@ -1,0 +1,126 @@
+"""Discrete-time simulation of the pitch plant: exact ZOH, c.g. schedule, noise, elevator limit.
+
+One step of the plant advances x_k -> x_{k+1} with the input held constant over [t_k, t_k + dt]:
+x_{k+1} = Ad(s_k) x_k + Bd(s_k) u_k, with (Ad, Bd) = ZOH of (A(s_k), B(s_k)) and s_k = s(t_k).
+Time is counted in whole steps so that t_k = k * dt exactly (the node graph stamps t_k in ns).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from cg_plant.admire import pitch_model
+from cg_plant.schedule import CgSchedule, ConstantCg
+from cg_plant.validation import as_finite_array, check_scalar
+
+__all__ = ['PitchPlant', 'PlantStep', 'saturate', 'zoh']
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of (A, B) for sample time ``dt_s`` (s).
+
+    Uses the block matrix exponential expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]].
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, m = B.shape
+    if A.shape != (n, n):
+        raise ValueError(f'Incompatible dimensions of A matrix; expected {(n, n)} but found {A.shape}')
+    dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = scipy.linalg.expm(M * dt_s)
+    return E[:n, :n], E[:n, n:]
+
+
+def saturate(u: float, limit: float | None) -> float:
+    """Clip ``u`` to [-limit, limit]; ``limit`` None or <= 0 means no limit."""
+    if limit is None or limit <= 0.0:
+        return float(u)
+    return float(min(max(u, -limit), limit))
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """What one plant step applied: input after the limit (rad) and the c.g. position used."""
+
+    u_applied: float
+    s: float
+
+
+class PitchPlant:
+    """The ADMIRE pitch plant with a scheduled c.g., simulated with exact ZOH.
+
+    Parameters
+    ----------
+    dt_s : float
+        Sample time (s), > 0.
+    schedule : CgSchedule, optional
+        c.g. position s(t); default forward c.g.
+    x0 : array_like, shape (2,), optional
+        Initial state [alpha (rad), q (rad/s)].
+    noise_std : array_like, shape (2,), optional
+        Standard deviation of the Gaussian sensor noise on [alpha, q] (rad, rad/s).
+    seed : int, optional
+        Seed of the noise generator (numpy default_rng).
+    u_limit_rad : float, optional
+        Elevator position limit (rad); None or 0 for none.
+    """
+
+    def __init__(self, dt_s: float, schedule: CgSchedule | None = None, x0=(0.0, 0.0),
+                 noise_std=(0.0, 0.0), seed: int = 0, u_limit_rad: float | None = None) -> None:
+        self.dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
+        self.schedule: CgSchedule = schedule if schedule is not None else ConstantCg(0.0)
+        self._x0 = as_finite_array('x0', x0, (2,))
+        self.noise_std = as_finite_array('noise_std', noise_std, (2,))
+        if np.any(self.noise_std < 0):
+            raise ValueError(f'noise_std must be >= 0; found {self.noise_std.tolist()}')
+        self._noisy = bool(np.any(self.noise_std > 0))
+        self.seed = int(seed)
+        self.u_limit_rad = None if u_limit_rad is None else check_scalar(
+            'u_limit_rad', u_limit_rad, lo=0.0)
+        self._cached_s: float | None = None
+        self._Ad = self._Bd = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Return to x0 at step 0 and reseed the noise."""
+        self.k = 0
+        self.x = self._x0.copy()
+        self._rng = np.random.default_rng(self.seed)
+
+    @property
+    def t_s(self) -> float:
+        """Simulation time of the current state (s)."""
+        return self.k * self.dt_s
+
+    def cg_position(self) -> float:
+        """c.g. position s at the current time."""
+        return self.schedule.position(self.t_s)
+
+    def measure(self) -> np.ndarray:
+        """Return the sensed state [alpha, q] at the current step (true state + noise)."""
+        if self._noisy:
+            return self.x + self._rng.normal(0.0, 1.0, 2) * self.noise_std
+        return self.x.copy()
+
+    def _matrices(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        # The matrix exponential is the costly part: redo it only when s changes.
+        if s != self._cached_s:
+            A, B = pitch_model(s)
+            self._Ad, Bd = zoh(A, B, self.dt_s)
+            self._Bd = Bd[:, 0]
+            self._cached_s = s
+        return self._Ad, self._Bd
+
+    def step(self, u_rad: float) -> PlantStep:
+        """Apply elevator ``u_rad`` over one sample and advance to the next step."""
+        u = saturate(check_scalar('u_rad', u_rad), self.u_limit_rad)
+        s = self.cg_position()
+        Ad, Bd = self._matrices(s)
+        self.x = Ad @ self.x + Bd * u
+        self.k += 1
+        return PlantStep(u_applied=u, s=s)

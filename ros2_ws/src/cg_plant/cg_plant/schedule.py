@@ -1,0 +1,101 @@
+"""c.g. schedules s(t): constant, linear drift (fuel burn) and step (store release).
+
+Time is in seconds; s is the normalised c.g. position (0 forward, 1 aft).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Protocol
+
+from cg_plant.errors import ParameterError
+from cg_plant.validation import check_scalar
+
+__all__ = ['CG_SCHEDULE_KINDS', 'CgSchedule', 'ConstantCg', 'LinearDriftCg', 'StepCg',
+           'make_schedule']
+
+
+class CgSchedule(Protocol):
+    """Anything with ``position(t_s) -> s``."""
+
+    def position(self, t_s: float) -> float:
+        """Return the c.g. position s in [0, 1] at time ``t_s``."""
+
+
+@dataclass(frozen=True)
+class ConstantCg:
+    """The c.g. stays at ``s``."""
+
+    s: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_scalar('s', self.s, lo=0.0, hi=1.0)
+
+    def position(self, t_s: float) -> float:
+        return float(self.s)
+
+
+@dataclass(frozen=True)
+class LinearDriftCg:
+    """s moves linearly from ``s_start`` to ``s_end`` over [t_start_s, t_end_s] (fuel burn)."""
+
+    s_start: float = 0.0
+    s_end: float = 1.0
+    t_start_s: float = 0.0
+    t_end_s: float = 300.0
+
+    def __post_init__(self) -> None:
+        check_scalar('s_start', self.s_start, lo=0.0, hi=1.0)
+        check_scalar('s_end', self.s_end, lo=0.0, hi=1.0)
+        check_scalar('t_start_s', self.t_start_s, lo=0.0)
+        check_scalar('t_end_s', self.t_end_s, lo=self.t_start_s, lo_open=True)
+
+    def position(self, t_s: float) -> float:
+        if t_s <= self.t_start_s:
+            return float(self.s_start)
+        if t_s >= self.t_end_s:
+            return float(self.s_end)
+        frac = (t_s - self.t_start_s) / (self.t_end_s - self.t_start_s)
+        return float(self.s_start + frac * (self.s_end - self.s_start))
+
+
+@dataclass(frozen=True)
+class StepCg:
+    """s jumps from ``s_before`` to ``s_after`` at ``t_step_s`` (store release)."""
+
+    s_before: float = 0.0
+    s_after: float = 1.0
+    t_step_s: float = 100.0
+
+    def __post_init__(self) -> None:
+        check_scalar('s_before', self.s_before, lo=0.0, hi=1.0)
+        check_scalar('s_after', self.s_after, lo=0.0, hi=1.0)
+        check_scalar('t_step_s', self.t_step_s, lo=0.0)
+
+    def position(self, t_s: float) -> float:
+        return float(self.s_after if t_s >= self.t_step_s else self.s_before)
+
+
+CG_SCHEDULE_KINDS: dict[str, type] = {
+    'constant': ConstantCg,
+    'linear': LinearDriftCg,
+    'step': StepCg,
+}
+
+
+def make_schedule(spec: Mapping[str, Any] | float | CgSchedule) -> CgSchedule:
+    """Build a schedule from ``{'kind': 'linear', 's_start': 0, ...}``, a number, or a schedule."""
+    if hasattr(spec, 'position'):
+        return spec  # type: ignore[return-value]
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return ConstantCg(float(spec))
+    if not isinstance(spec, Mapping):
+        raise ParameterError(f'c.g. schedule must be a mapping or a number; found {spec!r}')
+    fields = dict(spec)
+    kind = fields.pop('kind', 'constant')
+    if kind not in CG_SCHEDULE_KINDS:
+        raise ParameterError(
+            f'unknown c.g. schedule kind {kind!r}; expected one of {sorted(CG_SCHEDULE_KINDS)}')
+    try:
+        return CG_SCHEDULE_KINDS[kind](**fields)
+    except TypeError as err:
+        raise ParameterError(f'bad fields for c.g. schedule {kind!r}: {err}') from err

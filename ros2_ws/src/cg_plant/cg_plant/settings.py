@@ -1,0 +1,107 @@
+"""Typed settings records whose fields carry range, unit and description (one source of truth).
+
+Each package describes its tunables as a frozen dataclass built with ``setting(...)``. The pure code
+validates with ``validate_settings``; the nodes turn the same metadata into ROS parameter
+descriptors, and the README's parameter table is generated from those declarations.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from cg_plant.errors import ParameterError
+
+__all__ = ['SettingSpec', 'setting', 'setting_specs', 'validate_settings', 'with_changes']
+
+
+@dataclasses.dataclass(frozen=True)
+class SettingSpec:
+    """What a setting means and which values it takes."""
+
+    description: str
+    unit: str = ''
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] | None = None
+    read_only: bool = False
+
+
+def setting(default: Any, description: str, *, unit: str = '', lo: float | None = None,
+            hi: float | None = None, lo_open: bool = False, choices: tuple[str, ...] | None = None,
+            read_only: bool = False) -> Any:
+    """A dataclass field whose metadata holds a ``SettingSpec``."""
+    spec = SettingSpec(description=description, unit=unit, lo=lo, hi=hi, lo_open=lo_open,
+                       choices=choices, read_only=read_only)
+    if isinstance(default, (list, tuple)):
+        return dataclasses.field(default_factory=lambda d=tuple(default): d,
+                                 metadata={'spec': spec})
+    return dataclasses.field(default=default, metadata={'spec': spec})
+
+
+def setting_specs(cls_or_obj: Any) -> dict[str, tuple[dataclasses.Field, SettingSpec]]:
+    """Map field name -> (field, spec) for a settings dataclass (fields without a spec skipped)."""
+    return {f.name: (f, f.metadata['spec']) for f in dataclasses.fields(cls_or_obj)
+            if 'spec' in f.metadata}
+
+
+def _check_value(name: str, value: Any, default: Any, spec: SettingSpec) -> Any:
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ParameterError(f'{name} must be a bool; found {value!r}')
+        return value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ParameterError(f'{name} must be a string; found {value!r}')
+        if spec.choices is not None and value not in spec.choices:
+            raise ParameterError(f'{name} must be one of {list(spec.choices)}; found {value!r}')
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f'{name} must be an integer; found {value!r}')
+        items = [value]
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f'{name} must be a real number; found {value!r}')
+        value = float(value)
+        items = [value]
+    elif isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or len(value) != len(default):
+            raise ParameterError(f'{name} must be a list of {len(default)} numbers; found {value!r}')
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+            raise ParameterError(f'{name} must hold real numbers; found {value!r}')
+        value = tuple(float(v) for v in value)
+        items = list(value)
+    else:
+        return value
+    for v in items:
+        if not math.isfinite(v):
+            raise ParameterError(f'{name} must be finite; found {value!r}')
+        if spec.lo is not None and (v < spec.lo or (spec.lo_open and v == spec.lo)):
+            op = '>' if spec.lo_open else '>='
+            raise ParameterError(f'{name} must be {op} {spec.lo}; found {value!r}')
+        if spec.hi is not None and v > spec.hi:
+            raise ParameterError(f'{name} must be <= {spec.hi}; found {value!r}')
+    return value
+
+
+def validate_settings(obj: Any) -> None:
+    """Check every field of a settings dataclass against its spec; normalise numeric types.
+
+    Raises ParameterError naming the field, the value found and what was expected.
+    """
+    for name, (f, spec) in setting_specs(obj).items():
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        checked = _check_value(name, getattr(obj, name), default, spec)
+        object.__setattr__(obj, name, checked)
+
+
+def with_changes(obj: Any, **changes: Any) -> Any:
+    """Return a validated copy of ``obj`` with ``changes``; unknown names raise ParameterError."""
+    known = {f.name for f in dataclasses.fields(obj)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise ParameterError(f'unknown setting(s) {unknown} for {type(obj).__name__}; '
+                             f'expected some of {sorted(known)}')
+    return dataclasses.replace(obj, **changes)
