@@ -73,9 +73,13 @@ source_workspace() {
 
 setup_all() {
   mkdir -p "$WS/log"
+  # Several shells may set up at once (parallel test runs): one at a time.
+  exec 9>"$ROOT/.setup.lock"
+  flock 9
   setup_venv
   activate
   build_workspace
+  flock -u 9
   source_workspace
 }
 
