@@ -1,0 +1,62 @@
+"""The workspace is laid out as ROS users and CI expect."""
+import configparser
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ['cg_plant', 'cg_baseline', 'cg_mrac', 'cg_bringup']
+
+
+def test_readme_starts_with_the_two_commands_and_ci_runs_the_test_one():
+    head = (ROOT / 'README.md').read_text().splitlines()[:8]
+    assert './run.sh demo' in '\n'.join(head) and './run.sh test' in '\n'.join(head)
+    ci = (ROOT / '.ci' / 'run').read_text()
+    assert re.search(r'^\./run\.sh test$', ci, re.M)
+
+
+def test_requirements_are_pinned():
+    for line in (ROOT / 'requirements.txt').read_text().splitlines():
+        line = line.split('#')[0].strip()
+        if line:
+            assert re.fullmatch(r'[A-Za-z0-9_.\-\[\],]+==[0-9][A-Za-z0-9.]*', line), line
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_package_is_a_proper_ament_python_package(pkg):
+    src = ROOT / 'ros2_ws' / 'src' / pkg
+    root = ET.parse(src / 'package.xml').getroot()
+    assert root.get('format') == '3' and root.findtext('name') == pkg
+    assert root.find('export/build_type').text == 'ament_python'
+    deps = {e.text for e in root if e.tag.endswith('depend')}
+    assert {'rclpy', 'python3-numpy'} <= deps
+    cfg = configparser.ConfigParser()
+    cfg.read(src / 'setup.cfg')
+    assert cfg['develop']['script_dir'] == f'$base/lib/{pkg}'
+    assert cfg['install']['install_scripts'] == f'$base/lib/{pkg}'
+    assert (src / 'resource' / pkg).exists()
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_every_console_script_is_installed_where_ros2_run_looks(pkg):
+    setup_py = (ROOT / 'ros2_ws' / 'src' / pkg / 'setup.py').read_text()
+    names = re.findall(r"'(\w+) = [\w.]+:main'", setup_py)
+    assert names
+    lib = ROOT / 'ros2_ws' / 'install' / pkg / 'lib' / pkg
+    for name in names:
+        assert (lib / name).exists(), f'{pkg}/{name} missing in {lib}'
+    share = ROOT / 'ros2_ws' / 'install' / pkg / 'share'
+    assert (share / 'ament_index' / 'resource_index' / 'packages' / pkg).exists()
+    assert (share / pkg / 'package.xml').exists()
+
+
+def test_pure_modules_never_import_rclpy():
+    for pkg in PACKAGES:
+        for path in (ROOT / 'ros2_ws' / 'src' / pkg / pkg).glob('*.py'):
+            if path.stem.endswith('_node') or path.stem.startswith('ros_') or path.stem in {
+                    'supervisor', 'graph', 'replay_node', 'recorder_node', 'demo'}:
+                continue
+            text = path.read_text()
+            assert not re.search(r'^\s*(import|from) rclpy', text, re.M), path
