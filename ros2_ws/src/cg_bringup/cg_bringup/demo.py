@@ -1,9 +1,130 @@
-"""The main job. For now: the in-process paper reproduction (see paper_repro)."""
+"""
+The main job: fly the aft-c.g. scenario through the node graph with and without adaptation.
+
+``./run.sh demo`` (``python -m cg_bringup.demo``) starts the graph through the pip-path
+supervisor twice (fig3_aft: c.g. aft, square-wave command +/-0.05 rad, period 20 s, 200 s),
+once with the MRAC and once with the baseline alone, records both runs as rosbag2 MCAP bags,
+analyses them (metrics table, the paper's Figures 2 and 3, a side-by-side comparison) and checks
+that the bags hold exactly what the in-process simulator computes for the same scenario. All of
+it lands in ``runs/<timestamp>/``; the paths are printed at the end.
+
+The default sample time is 10 ms (a usual flight-control rate): the lock-step graph runs a few
+hundred steps per second on a small machine, so 200 s at 1 ms would take about 10 minutes per
+run; ``--dt-s 0.001`` runs the paper's 1 ms. The paper's finding holds at both (in-process:
+error reduction 7.3x at 1 ms, 7.6x at 10 ms). ``--json PATH`` also writes the metrics there;
+the in-process paper table stays available as ``paper_repro``.
+"""
 from __future__ import annotations
 
+import argparse
+import json
 import sys
+import time
+from pathlib import Path
 
-from cg_bringup.paper_repro import main
+from cg_bringup.analyse import analyse, load_runs
+from cg_bringup.graph import run_graph
+from cg_bringup.run_metrics import as_json, RunMetrics
+from cg_bringup.scenario import get_scenario, Scenario
+from cg_bringup.simulator import simulate
+import numpy as np
+
+__all__ = ['DEFAULT_DT_S', 'compare_with_simulation', 'main', 'run_demo']
+
+DEFAULT_DT_S = 0.01
+SCENARIO = 'fig3_aft'
+
+
+def _scenario(dt_s: float, duration_s: float | None) -> Scenario:
+    sc = get_scenario(SCENARIO).replace(plant={'dt_s': dt_s})
+    return sc.replace(duration_s=duration_s) if duration_s is not None else sc
+
+
+def compare_with_simulation(bag_result, scenario: Scenario) -> float:
+    """Return max |bag - in-process simulation| over every time history (0 when identical)."""
+    sim = simulate(scenario)
+    worst = 0.0
+    for name, values in sim.as_arrays().items():
+        got = np.asarray(getattr(bag_result, name), dtype=float)
+        want = np.asarray(values, dtype=float)
+        if got.shape != want.shape:
+            return float('inf')
+        worst = max(worst, float(np.max(np.abs(got - want))) if want.size else 0.0)
+    return worst
+
+
+def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | None = None,
+             timeout_s: float | None = None) -> tuple[Path, list[RunMetrics], dict]:
+    """Fly, record, analyse; return (run folder, metrics, summary)."""
+    run_dir = Path(out_root) / time.strftime('%Y%m%d-%H%M%S')
+    while run_dir.exists():
+        run_dir = run_dir.with_name(run_dir.name + '-1')
+    run_dir.mkdir(parents=True)
+    base = _scenario(dt_s, duration_s)
+    cases = {'adaptive': base, 'baseline': base.replace(mrac_enabled=False)}
+    bags, wall = {}, {}
+    for name, sc in cases.items():
+        bags[name] = run_dir / 'bags' / name
+        print(f'demo: flying {sc.name} ({name}, {sc.n_steps} steps of {sc.plant.dt_s} s) '
+              f'through the node graph, recording {bags[name]}', flush=True)
+        t0 = time.monotonic()
+        code = run_graph(sc, record=bags[name], log_dir=run_dir / 'logs' / name,
+                         timeout_s=timeout_s)
+        wall[name] = time.monotonic() - t0
+        if code != 0:
+            raise RuntimeError(f'the {name} run ended with exit code {code}; logs in '
+                               f'{run_dir / "logs" / name}')
+        print(f'demo: {name} run done in {wall[name]:.1f} s wall', flush=True)
+    runs = load_runs([bags['adaptive'], bags['baseline']],
+                     labels=['adaptive (graph)', 'baseline only (graph)'])
+    analysis = analyse(runs, run_dir)
+    deviation = {name: compare_with_simulation(run.result, cases[name])
+                 for name, run in zip(cases, runs)}
+    ad, bl = analysis.metrics
+    ratio = (bl.rms_alpha_minus_nominal_last_period / ad.rms_alpha_minus_nominal_last_period
+             if ad.rms_alpha_minus_nominal_last_period > 0 else float('inf'))
+    summary = {'scenario': base.name, 'dt_s': base.plant.dt_s, 'duration_s': base.duration_s,
+               'wall_s': wall, 'bags': {k: str(v) for k, v in bags.items()},
+               'max_abs_bag_minus_simulation': deviation,
+               'error_reduction_last_period': ratio, 'paper_requirement': '>= 5',
+               'notices': analysis.notices}
+    (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    return run_dir, analysis.metrics, summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point ``demo``; exit code 0 when both runs completed and match the simulator."""
+    p = argparse.ArgumentParser(prog='demo', description=__doc__.strip().split('\n\n')[0])
+    p.add_argument('--dt-s', type=float, default=DEFAULT_DT_S,
+                   help=f'sample time (s), default {DEFAULT_DT_S}')
+    p.add_argument('--duration-s', type=float, help='run length (s), default 200')
+    p.add_argument('--out', type=Path, default=Path('runs'), help='parent of the run folder')
+    p.add_argument('--json', type=Path, metavar='PATH', help='also write the metrics as JSON')
+    p.add_argument('--timeout-s', type=float, help='wall-time limit per run (s)')
+    args = p.parse_args(argv)
+    t0 = time.monotonic()
+    try:
+        run_dir, metrics, summary = run_demo(args.out, dt_s=args.dt_s,
+                                             duration_s=args.duration_s,
+                                             timeout_s=args.timeout_s)
+    except (RuntimeError, ValueError, FileNotFoundError) as err:
+        print(f'demo: error: {err}', file=sys.stderr)
+        return 1
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(as_json(metrics, {'summary': summary}), indent=2) + '\n')
+        print(f'metrics written to {args.json}')
+    print((run_dir / 'metrics.md').read_text())
+    dev = summary['max_abs_bag_minus_simulation']
+    print(f"error reduction RMS(alpha - nominal), last period: "
+          f"{summary['error_reduction_last_period']:.2f}x (paper: >= 5)")
+    print('bags vs in-process simulation, max abs difference: '
+          + ', '.join(f'{k} {v:.1e}' for k, v in dev.items()))
+    print(f'demo: total {time.monotonic() - t0:.0f} s; results in {run_dir}/ '
+          '(metrics.md, metrics.json, figure2.png, figure3.png, comparison.png, bags/, logs/)')
+    ok = all(v <= 1e-9 for v in dev.values())
+    return 0 if ok else 1
+
 
 if __name__ == '__main__':
     sys.exit(main())

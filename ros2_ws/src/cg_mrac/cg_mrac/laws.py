@@ -1,16 +1,30 @@
 """Adaptive laws as stateful objects with one ``step(measurement, r, dt_s)`` call per sample.
 
-The paper's robust MRAC (eq. (9)): with z = T x, e = z - z_m and s_e = e^T P B_z,
-    K_z_dot = Proj(K_z,  gamma_z sgn(lambda) s_e z^T)      if |e| > epsilon, else 0
-    K_r_dot = Proj(K_r, -gamma_r sgn(lambda) s_e r)        if |e| > epsilon, else 0
+The paper's robust MRAC (eq. (9)): with z = T x, e = z - z_m and s_e = sgn(lambda) e^T P B_z,
+    K_z_dot = Proj(K_z,  gamma_z s_e z)      if |e| > epsilon, else 0
+    K_r_dot = Proj(K_r, -gamma_r s_e r)      if |e| > epsilon, else 0
     u_ad = -K_z z + K_r r.
+Every law here is this update with a different regressor and scaling (docs/adaptive-laws.md):
+
+- ``alpha_only``: K_z = [k_alpha, 0], K_r = 0 (the paper's closing suggestion).
+- ``integral``: the feedforward K_r r is replaced by integral feedback -K_i x_i with
+  x_i = int (alpha - r) dt (Lavretsky & Wise 2013, section 10), K_i_dot = Proj(gamma_i s_e x_i).
+- ``normalised`` (and ``normalised_alpha``, ``normalised_integral``): every rate is divided by
+  m^2 = m0^2 + z^T z + r^2 and the dead zone is taken on |e| / m (Ioannou & Sun 2012, ch. 4/9,
+  carried to the state-space setting), with one gain gamma_n and dead zone epsilon_n.
+- ``modification`` sigma / e (any law): the rate of every gain vector K gets
+  -gamma sigma K (sigma) or -gamma sigma |s_e| K / m (e; m = 1 un-normalised).
+- ``e_filter_tau_s`` > 0 (any law): the dead zone and s_e use e_f, the error low-passed by
+  e_f[k+1] = a e_f[k] + (1 - a) e[k], a = exp(-dt / tau), taken one sample late (e_f[k]).
+
 Discretisation at step k: u_ad uses the gains K_k; the gains advance by forward Euler with the
 projection (then radial clipping, see projection.euler_step); z_m advances by the exact ZOH of
-(A_m, B_m). Variants (normalised, alpha-only, integral feedback, sigma/e-modification) subclass
-``AdaptiveLaw`` and override ``_rates``.
+(A_m, B_m); x_i by forward Euler. The arithmetic of ``PaperMrac`` is bit-for-bit the one of the
+original paper law (m = 1, masks of ones).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -22,27 +36,39 @@ from cg_plant.plant import zoh
 from cg_plant.settings import with_changes
 from cg_plant.validation import as_finite_array, check_scalar
 
-__all__ = ['LAWS', 'AdaptiveLaw', 'MracOutput', 'MracState', 'PaperMrac', 'make_law']
+__all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'IntegralMrac', 'MracOutput', 'MracState',
+           'NormalisedAlphaOnlyMrac', 'NormalisedIntegralMrac', 'NormalisedMrac', 'PaperMrac',
+           'make_law']
 
 
 @dataclass(frozen=True)
 class MracState:
-    """The law's whole state: gains and the reference-model state z_m."""
+    """The law's whole state: gains, the reference-model state z_m and the integral x_i.
+
+    K_z (2,), K_r, K_i are the adaptive gains; x_i = int (alpha - r) dt (rad s, integral laws);
+    e_f (2,) the low-passed error (e_filter_tau_s > 0).
+    """
 
     K_z: np.ndarray
     K_r: float
     z_m: np.ndarray
+    K_i: float = 0.0
+    x_i: float = 0.0
+    e_f: np.ndarray | None = None
 
     @classmethod
     def zero(cls) -> 'MracState':
-        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2))
+        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2), e_f=np.zeros(2))
 
 
 @dataclass(frozen=True)
 class MracOutput:
     """One MRAC sample. u_ad (rad) and the gains are the ones applied at this step.
 
-    e = z - z_m (rad, rad/s); in_deadzone: |e| <= epsilon; projecting: a projection bound acted.
+    e = z - z_m (rad, rad/s); in_deadzone: the dead-zone test held (|e| <= epsilon, or
+    |e| / m <= epsilon_n for the normalised laws; on the filtered error when
+    e_filter_tau_s > 0); projecting: a projection bound acted;
+    K_i: integral feedback gain (0 for laws without it); m: normalising signal (1 if none).
     """
 
     u_ad: float
@@ -53,10 +79,16 @@ class MracOutput:
     z_m: np.ndarray
     in_deadzone: bool
     projecting: bool
+    K_i: float = 0.0
+    m: float = 1.0
 
 
 class AdaptiveLaw:
-    """Base of the adaptive laws: reference model, dead zone, projection and the output.
+    """Base of the adaptive laws: reference model, dead zone, projection, modifications.
+
+    A subclass chooses its structure with class attributes: ``kz_mask`` (which entries of K_z
+    adapt), ``uses_kr`` (reference feedforward), ``uses_ki`` (integral feedback) and
+    ``normalised`` (divide by m^2, dead zone on |e| / m).
 
     Parameters
     ----------
@@ -66,26 +98,39 @@ class AdaptiveLaw:
     """
 
     name = 'base'
+    kz_mask: tuple[float, float] = (1.0, 1.0)
+    uses_kr = True
+    uses_ki = False
+    normalised = False
 
     def __init__(self, settings: MracSettings | None = None,
                  design: MracDesign | None = None) -> None:
         self.settings = settings if settings is not None else MracSettings()
         self.design = design if design is not None else design_mrac()
         self._disc: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._filt: dict[tuple[float, float], float] = {}
+        self._mask = np.array(self.kz_mask, dtype=float)
         self.state = MracState.zero()
 
     def reset(self) -> None:
-        """Zero the gains and the reference-model state."""
+        """Zero the gains, the reference-model state and the integral."""
         self.state = MracState.zero()
 
     def reset_gains(self) -> None:
-        """Zero the gains, keeping the reference model running."""
-        self.state = replace(self.state, K_z=np.zeros(2), K_r=0.0)
+        """Zero the gains, keeping the reference model (and the integral) running."""
+        self.state = replace(self.state, K_z=np.zeros(2), K_r=0.0, K_i=0.0)
 
     def update_settings(self, **changes) -> MracSettings:
         """Validate and apply new settings from the next step on; raises on a bad value."""
         self.settings = with_changes(self.settings, **changes)
         return self.settings
+
+    def gains(self) -> tuple[float, float, float, float]:
+        """(gamma for K_z, gamma for K_r, gamma for K_i, dead zone) of this law's settings."""
+        cfg = self.settings
+        if self.normalised:
+            return cfg.gamma_n, cfg.gamma_n, cfg.gamma_n, cfg.epsilon_n
+        return cfg.gamma_z, cfg.gamma_r, cfg.gamma_i, cfg.epsilon
 
     def _ref_model(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         if dt_s not in self._disc:
@@ -93,36 +138,84 @@ class AdaptiveLaw:
             self._disc[dt_s] = (Ad, Bd[:, 0])
         return self._disc[dt_s]
 
-    def _rates(self, e: np.ndarray, z: np.ndarray, r: float) -> tuple[np.ndarray, float]:
-        """Unprojected (K_z_dot, K_r_dot) outside the dead zone."""
-        raise NotImplementedError
+    def _filter_pole(self, dt_s: float) -> float:
+        """exp(-dt / tau) of the adaptation error filter (cached per dt and tau)."""
+        key = (dt_s, self.settings.e_filter_tau_s)
+        if key not in self._filt:
+            self._filt[key] = math.exp(-dt_s / key[1])
+        return self._filt[key]
 
     def _control(self, z: np.ndarray, r: float) -> float:
-        return float(-(self.state.K_z @ z) + self.state.K_r * r)
+        st = self.state
+        if self.uses_ki:
+            return float(-(st.K_z @ z) - st.K_i * st.x_i)
+        return float(-(st.K_z @ z) + st.K_r * r)
+
+    def _leak(self, gamma: float, s_e: float, m: float) -> float:
+        """Leakage factor of the modification: rate -= factor * K."""
+        cfg = self.settings
+        if cfg.modification == 'sigma':
+            return gamma * cfg.sigma
+        if cfg.modification == 'e':
+            return gamma * cfg.sigma * abs(s_e) / m
+        return 0.0
 
     def step(self, measurement, r: float, dt_s: float) -> MracOutput:
         """Compute u_ad for the sensed [alpha, q] and reference ``r`` (rad), then adapt by ``dt_s``."""
         x = as_finite_array('measurement', measurement, (2,))
         r = check_scalar('r', r)
         dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
-        st, cfg = self.state, self.settings
-        z = self.design.T @ x
+        st, cfg, d = self.state, self.settings, self.design
+        g_z, g_r, g_i, eps = self.gains()
+        z = d.T @ x
         e = z - st.z_m
         e_norm = float(np.sqrt(e @ e))
         u_ad = self._control(z, r)
-        in_dz = e_norm <= cfg.epsilon
-        K_z, K_r, projecting = st.K_z, st.K_r, False
+        if self.normalised:
+            m2 = cfg.m0 * cfg.m0 + float(z @ z) + r * r
+            m = math.sqrt(m2)
+            in_dz = e_norm / m <= eps
+        else:
+            m2 = m = 1.0
+            in_dz = e_norm <= eps
+        e_a, e_f = e, st.e_f
+        if cfg.e_filter_tau_s > 0.0:
+            # the adaptation sees the filtered error of the previous samples: sensor noise of
+            # this sample is then uncorrelated with it (no noise x noise bias in s_e z)
+            a = self._filter_pole(dt_s)
+            e_a = st.e_f if st.e_f is not None else np.zeros(2)
+            e_f = a * e_a + (1.0 - a) * e
+            e_a_norm = float(np.sqrt(e_a @ e_a))
+            in_dz = (e_a_norm / m if self.normalised else e_a_norm) <= eps
+        K_z, K_r, K_i, projecting = st.K_z, st.K_r, st.K_i, False
         if cfg.adaptation_enabled and not in_dz:
-            kz_dot, kr_dot = self._rates(e, z, r)
-            K_z, p_z = euler_step(st.K_z, kz_dot, dt_s, cfg.kz_max, cfg.eps_p)
-            K_r_v, p_r = euler_step(np.array([st.K_r]), np.array([kr_dot]), dt_s, cfg.kr_max,
-                                    cfg.eps_p)
-            K_r = float(K_r_v[0])
-            projecting = p_z or p_r
+            s_e = float(e_a @ d.PB) * d.sgn_lambda
+            kz_dot = g_z * s_e * (z * self._mask) / m2
+            if cfg.modification != 'none':
+                kz_dot = kz_dot - self._leak(g_z, s_e, m) * st.K_z
+            K_z, projecting = euler_step(st.K_z, kz_dot, dt_s, cfg.kz_max, cfg.eps_p)
+            if self.uses_kr:
+                kr_dot = -g_r * s_e * r / m2
+                if cfg.modification != 'none':
+                    kr_dot = kr_dot - self._leak(g_r, s_e, m) * st.K_r
+                K_r_v, p_r = euler_step(np.array([st.K_r]), np.array([kr_dot]), dt_s, cfg.kr_max,
+                                        cfg.eps_p)
+                K_r = float(K_r_v[0])
+                projecting = projecting or p_r
+            if self.uses_ki:
+                ki_dot = g_i * s_e * st.x_i / m2
+                if cfg.modification != 'none':
+                    ki_dot = ki_dot - self._leak(g_i, s_e, m) * st.K_i
+                K_i_v, p_i = euler_step(np.array([st.K_i]), np.array([ki_dot]), dt_s, cfg.ki_max,
+                                        cfg.eps_p)
+                K_i = float(K_i_v[0])
+                projecting = projecting or p_i
         Ad, Bd = self._ref_model(dt_s)
         out = MracOutput(u_ad=u_ad, e=e, e_norm=e_norm, K_z=st.K_z, K_r=st.K_r, z_m=st.z_m,
-                         in_deadzone=in_dz, projecting=projecting)
-        self.state = MracState(K_z=K_z, K_r=K_r, z_m=Ad @ st.z_m + Bd * r)
+                         in_deadzone=in_dz, projecting=projecting, K_i=st.K_i, m=m)
+        x_i = st.x_i + dt_s * (float(x[0]) - r) if self.uses_ki else 0.0
+        self.state = MracState(K_z=K_z, K_r=K_r, z_m=Ad @ st.z_m + Bd * r, K_i=K_i, x_i=x_i,
+                               e_f=e_f)
         return out
 
 
@@ -131,14 +224,48 @@ class PaperMrac(AdaptiveLaw):
 
     name = 'paper'
 
-    def _rates(self, e: np.ndarray, z: np.ndarray, r: float) -> tuple[np.ndarray, float]:
-        cfg, d = self.settings, self.design
-        s_e = float(e @ d.PB) * d.sgn_lambda
-        return cfg.gamma_z * s_e * z, -cfg.gamma_r * s_e * r
+
+class AlphaOnlyMrac(AdaptiveLaw):
+    """Alpha feedback only: K_z = [k_alpha, 0], K_r = 0; u_ad = -k_alpha alpha."""
+
+    name = 'alpha_only'
+    kz_mask = (1.0, 0.0)
+    uses_kr = False
+
+
+class IntegralMrac(AdaptiveLaw):
+    """Integral feedback instead of reference feedforward: u_ad = -K_z z - K_i int(alpha - r)."""
+
+    name = 'integral'
+    uses_kr = False
+    uses_ki = True
+
+
+class NormalisedMrac(AdaptiveLaw):
+    """The paper's structure with rates divided by m^2 and the dead zone on |e| / m."""
+
+    name = 'normalised'
+    normalised = True
+
+
+class NormalisedAlphaOnlyMrac(AlphaOnlyMrac):
+    """Alpha-only structure, normalised."""
+
+    name = 'normalised_alpha'
+    normalised = True
+
+
+class NormalisedIntegralMrac(IntegralMrac):
+    """Integral-feedback structure, normalised."""
+
+    name = 'normalised_integral'
+    normalised = True
 
 
 #: Law name (the MRAC node's ``law`` parameter) -> class.
-LAWS: dict[str, type[AdaptiveLaw]] = {PaperMrac.name: PaperMrac}
+LAWS: dict[str, type[AdaptiveLaw]] = {cls.name: cls for cls in (
+    PaperMrac, AlphaOnlyMrac, IntegralMrac, NormalisedMrac, NormalisedAlphaOnlyMrac,
+    NormalisedIntegralMrac)}
 
 
 def make_law(name: str = 'paper', settings: MracSettings | None = None,

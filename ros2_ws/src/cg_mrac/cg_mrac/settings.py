@@ -5,29 +5,54 @@ from dataclasses import dataclass
 
 from cg_plant.settings import setting, validate_settings
 
-__all__ = ['MracSettings']
+__all__ = ['MODIFICATIONS', 'MracSettings']
+
+#: Robust modification of the update law: none, sigma (leakage) or e (error-scaled leakage).
+MODIFICATIONS = ('none', 'sigma', 'e')
 
 
 @dataclass(frozen=True)
 class MracSettings:
-    """Adaptation gains, dead zone and projection bounds of the robust MRAC.
+    """Adaptation gains, dead zones, projection bounds and modifications of the adaptive laws.
 
     The default tuning meets the paper's Figure 3 at aft c.g. (square wave +/-0.05 rad, 20 s) and
     keeps the MRAC out of the loop at forward c.g. (see tests/test_paper_reproduction.py).
+    The un-normalised laws (paper, alpha_only, integral) use gamma_z, gamma_r, gamma_i and
+    epsilon; the normalised laws (normalised, normalised_alpha, normalised_integral) use gamma_n,
+    epsilon_n and m0 instead (docs/adaptive-laws.md).
     """
 
-    gamma_z: float = setting(100.0, 'Adaptation gain of the state feedback gains K_z',
-                             unit='1/(rad^2 s)', lo=0.0, hi=1.0e6)
-    gamma_r: float = setting(100.0, 'Adaptation gain of the reference feedforward gain K_r',
-                             unit='1/(rad^2 s)', lo=0.0, hi=1.0e6)
-    epsilon: float = setting(0.02, 'Dead zone: no adaptation while |e| <= epsilon',
-                             unit='rad, rad/s', lo=0.0, hi=10.0)
+    gamma_z: float = setting(100.0, 'Adaptation gain of the state feedback gains K_z '
+                             '(un-normalised laws)', unit='1/(rad^2 s)', lo=0.0, hi=1.0e6)
+    gamma_r: float = setting(100.0, 'Adaptation gain of the reference feedforward gain K_r '
+                             '(un-normalised laws)', unit='1/(rad^2 s)', lo=0.0, hi=1.0e6)
+    epsilon: float = setting(0.02, 'Dead zone: no adaptation while |e| <= epsilon '
+                             '(un-normalised laws)', unit='rad, rad/s', lo=0.0, hi=10.0)
     kz_max: float = setting(1.0, 'Projection bound on |K_z| (2-norm)', lo=0.0, lo_open=True,
                             hi=100.0)
     kr_max: float = setting(1.0, 'Projection bound on |K_r|', lo=0.0, lo_open=True, hi=100.0)
     eps_p: float = setting(0.1, 'Projection tolerance: the boundary layer starts at '
                            'theta_max/sqrt(1+eps_p)', lo=0.0, lo_open=True, hi=1.0)
     adaptation_enabled: bool = setting(True, 'Update the gains (false: hold them)')
+    gamma_i: float = setting(100.0, 'Adaptation gain of the integral feedback gain K_i '
+                             '(integral law)', unit='1/(rad^2 s^3)', lo=0.0, hi=1.0e6)
+    ki_max: float = setting(1.0, 'Projection bound on |K_i| (integral laws)', unit='1/s',
+                            lo=0.0, lo_open=True, hi=100.0)
+    gamma_n: float = setting(2.0, 'Adaptation gain of the normalised laws (update divided by '
+                             'm^2 = m0^2 + z^T z + r^2)', unit='1/s', lo=0.0, hi=1.0e6)
+    epsilon_n: float = setting(0.3, 'Normalised dead zone: no adaptation while |e| / m <= '
+                               'epsilon_n (normalised laws)', lo=0.0, hi=10.0)
+    m0: float = setting(0.002, 'Normalisation floor m0 of m^2 = m0^2 + z^T z + r^2 '
+                        '(normalised laws)', unit='rad', lo=0.0, lo_open=True, hi=10.0)
+    modification: str = setting('none', 'Robust modification: none, sigma (leakage -sigma K) or '
+                                'e (leakage -sigma |e^T P B| K)', choices=MODIFICATIONS)
+    sigma: float = setting(0.0, 'Leakage gain: each gain rate gets -gamma sigma K (sigma) or '
+                           '-gamma sigma |s_e| K / m (e), s_e = e^T P B_z', lo=0.0, hi=1.0e3)
+
+    e_filter_tau_s: float = setting(0.0, 'Adaptation error filter: the dead zone and the '
+                                    'update use e low-passed (first order, this time constant, '
+                                    'one sample delayed); 0 uses e itself', unit='s', lo=0.0,
+                                    hi=10.0)
 
     def __post_init__(self) -> None:
         validate_settings(self)

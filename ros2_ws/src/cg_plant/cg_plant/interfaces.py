@@ -6,7 +6,7 @@ time of the sample. This lives in cg_plant because every other package depends o
 """
 from __future__ import annotations
 
-__all__ = ['FIELDS', 'NODE_NAMES', 'TOPICS']
+__all__ = ['FIELDS', 'NODE_NAMES', 'QOS', 'TOPICS']
 
 #: Topic name -> (message type, purpose).
 TOPICS: dict[str, tuple[str, str]] = {
@@ -22,11 +22,29 @@ TOPICS: dict[str, tuple[str, str]] = {
 #: Topic -> the ``name`` entries of its JointState, in order.
 FIELDS: dict[str, tuple[str, ...]] = {
     '/plant/state': ('alpha', 'q'),
-    '/plant/applied': ('u', 'u_bl', 'u_ad', 'alpha_true', 'q_true', 'cg_s'),
+    '/plant/applied': ('u', 'u_bl', 'u_ad', 'alpha_true', 'q_true', 'cg_s', 'mrac_ok'),
     '/reference': ('r',),
     '/baseline/output': ('u_bl', 'y_ref', 'integral'),
     '/mrac/output': ('u_ad', 'K_alpha', 'K_alphadot', 'K_r', 'e_alpha', 'e_alphadot', 'e_norm',
-                     'in_deadzone', 'projecting'),
+                     'in_deadzone', 'projecting', 'gamma_z', 'gamma_r', 'epsilon', 'adapting'),
+}
+# Units of the fields above (README table): alpha_true, q_true, alpha, q: rad, rad/s; r, u, u_bl,
+# u_ad, y_ref: rad; integral: rad s; K_*: dimensionless gains on [alpha, alpha_dot] and r;
+# e_alpha: rad, e_alphadot: rad/s; cg_s: 0 forward .. 1 aft; in_deadzone, projecting, adapting,
+# mrac_ok: 0/1 flags; gamma_z, gamma_r, epsilon: the MRAC tuning active at that sample.
+
+#: QoS of the graph's topics: (reliability, durability, depth). Every data topic is published
+#: reliable + transient-local with a deep history, so a subscriber that joins a little late (a
+#: recorder, a restarted controller) can still get every sample; subscribers may ask for either
+#: durability. /diagnostics uses the ROS default (reliable, volatile).
+QOS: dict[str, tuple[str, str, int]] = {
+    '/plant/state': ('reliable', 'transient_local', 1000),
+    '/plant/applied': ('reliable', 'transient_local', 1000),
+    '/reference': ('reliable', 'transient_local', 1000),
+    '/baseline/output': ('reliable', 'transient_local', 1000),
+    '/mrac/output': ('reliable', 'transient_local', 1000),
+    '/clock': ('reliable', 'transient_local', 1000),
+    '/diagnostics': ('reliable', 'volatile', 100),
 }
 
 #: Default node names (``ros2 param set /mrac ...``).

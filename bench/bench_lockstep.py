@@ -1,0 +1,104 @@
+"""Lock-step closed loop through the real node graph: steps/s and the multiple of real time.
+
+Plant, baseline, MRAC, reference (and the recorder) run as separate processes, dt = 1 ms; the
+plant advances as soon as u_bl and u_ad of step k are in. The figure is the plant's own
+``steps_per_s`` (shutdown summary, first step to last); the reference is the in-process
+simulator on the same scenario, measured in the same run. "Nothing lost": the bag, read back
+with the independent ``rosbags`` reader, holds every step on every per-step topic.
+
+Run alone::
+
+    ./run.sh exec python bench/bench_lockstep.py [--duration-s 20] [--no-plain]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+from benchlib import Row, print_table
+from graphrun import cleanup, run_graph_bench
+import ref_simulator
+
+__all__ = ['PER_STEP_TOPICS', 'bag_counts', 'rows']
+
+#: Topics that carry exactly one message per step in lock-step mode.
+PER_STEP_TOPICS = ('/plant/state', '/plant/applied', '/reference', '/baseline/output',
+                   '/mrac/output')
+TARGET_STEPS_PER_S = 3000.0
+
+
+def bag_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic in ``bag``, counted by iterating it with ``rosbags``."""
+    from rosbags.highlevel import AnyReader
+    counts: dict[str, int] = {}
+    with AnyReader([bag]) as reader:
+        for conn, _t, _raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    return counts
+
+
+def lockstep(duration_s: float, record: bool, extra_env: Optional[dict] = None,
+             sets: tuple[str, ...] = ()) -> dict:
+    """One lock-step run; returns steps/s, exit code and (with ``record``) the lost counts."""
+    bag = Path(tempfile.mkdtemp(prefix='cg_bench_bag_')) / 'bag' if record else None
+    run = run_graph_bench(mode='lockstep', duration_s=duration_s, record=bag,
+                          timeout_s=120 + duration_s * 20, extra_env=extra_env, sets=sets)
+    n = int(round(duration_s / 1e-3))
+    out = {'code': run.code, 'steps_per_s': float(run.summary.get('steps_per_s', math.nan)),
+           'steps': int(run.summary.get('step', 0)), 'n_steps': n, 'wall_s': run.wall_s,
+           'log_dir': str(run.log_dir)}
+    if bag is not None:
+        try:
+            counts = bag_counts(bag)
+        except Exception as err:  # noqa: BLE001 - a broken bag is a result too
+            counts = {}
+            out['bag_error'] = str(err)
+        out['counts'] = counts
+        out['lost'] = sum(max(0, n - counts.get(t, 0)) for t in PER_STEP_TOPICS)
+    if run.code == 0:
+        cleanup(run)
+    return out
+
+
+def rows(quick: bool = False, duration_s: Optional[float] = None, plain: bool = True,
+         extra_env: Optional[dict] = None) -> list[Row]:
+    """Rows: graph with recorder, graph without recorder, both against ``simulate``."""
+    d = duration_s or (5.0 if quick else 20.0)
+    sim = ref_simulator.measure('fig3_aft', d)
+    rec = lockstep(d, True, extra_env)
+    note = (f"exit {rec['code']}, {rec['steps']}/{rec['n_steps']} steps, lost {rec.get('lost')}"
+            f", {rec['steps_per_s'] * 1e-3:.2f}x real time")
+    if rec.get('bag_error'):
+        note += f", bag: {rec['bag_error'][:60]}"
+    ok = rec['code'] == 0 and rec.get('lost') == 0 and rec['steps_per_s'] >= TARGET_STEPS_PER_S
+    out = [Row('lock-step graph + recorder, dt 1 ms (steps/s)', rec['steps_per_s'],
+               'simulate() in-process', sim['rate'], f'>= {TARGET_STEPS_PER_S:,.0f}, 0 lost',
+               ok, note)]
+    if plain:
+        bare = lockstep(d, False, extra_env)
+        out.append(Row('lock-step graph, no recorder (steps/s)', bare['steps_per_s'],
+                       'simulate() in-process', sim['rate'], f'>= {TARGET_STEPS_PER_S:,.0f}',
+                       bare['code'] == 0 and bare['steps_per_s'] >= TARGET_STEPS_PER_S,
+                       f"exit {bare['code']}, {bare['steps_per_s'] * 1e-3:.2f}x real time"))
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line."""
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    p.add_argument('--duration-s', type=float, default=20.0, help='simulated seconds per run')
+    p.add_argument('--no-plain', action='store_true', help='skip the run without recorder')
+    p.add_argument('--executor', choices=('events', 'single'),
+                   help='CG_MRAC_EXECUTOR for the nodes (default: the nodes\' own default)')
+    a = p.parse_args(argv)
+    env = {'CG_MRAC_EXECUTOR': a.executor} if a.executor else None
+    print_table(rows(duration_s=a.duration_s, plain=not a.no_plain, extra_env=env))
+
+
+if __name__ == '__main__':
+    os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+    main()

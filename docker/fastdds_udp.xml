@@ -1,0 +1,24 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS profile for the compose graph: UDPv4 only, no shared-memory transport.
+  Containers on a bridge network have separate /dev/shm and IPC namespaces, so Fast DDS's
+  default shared-memory transport cannot reach a peer in another container; with this profile
+  every participant talks UDPv4 over the bridge. Loaded through FASTRTPS_DEFAULT_PROFILES_FILE
+  (Fast DDS 2.x, ROS 2 Jazzy) / FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x), see compose.yaml.
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>cg_udpv4</transport_id>
+      <type>UDPv4</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="cg_udpv4_only" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>cg_udpv4</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>

@@ -1,0 +1,54 @@
+"""The baseline controller node: /plant/state + /reference -> /baseline/output (u_bl, y_ref).
+
+Calls ``BaselineController.step`` once per sample, exactly as ``cg_bringup.simulator`` does.
+Parameters: BaselineSettings (the LQ weights are read-only: the gains are designed once at
+start-up; k_i is live) and dt_s.
+"""
+from __future__ import annotations
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from cg_baseline.settings import BaselineSettings
+from cg_plant.controller_node import ControllerNode
+from cg_plant.ros_messages import VectorWriter
+from cg_plant.ros_node import publisher_qos, run
+from cg_plant.ros_params import SettingsParameters
+
+__all__ = ['BaselineNode', 'main']
+
+
+class BaselineNode(ControllerNode):
+    """Baseline LQ + integral law as a lock-step node."""
+
+    def __init__(self) -> None:
+        super().__init__('baseline')
+        self.params = SettingsParameters(self, BaselineSettings(), self._on_change)
+        self.controller = self.params.settings.make_controller()
+        self._out = VectorWriter('/baseline/output')
+        self._pub = self.create_publisher(JointState, '/baseline/output',
+                                          publisher_qos('/baseline/output'))
+        self.get_logger().info(f'baseline ready: {self.params.settings}')
+
+    def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
+        """u_bl for the sample stamped ``t_ns``."""
+        out = self.controller.step(y, r, self.dt_s)
+        self._pub.publish(self._out.fill(t_ns, (out.u_bl, out.y_ref, out.integral)))
+
+    def _on_change(self, settings: BaselineSettings, changed: frozenset) -> None:
+        if 'k_i' in changed:
+            self.controller.set_k_i(settings.k_i)
+            self.get_logger().info(f'k_i = {settings.k_i} from the next sample')
+
+    def status_values(self) -> list[tuple[str, object]]:
+        """k_i in the status."""
+        return [('k_i', self.controller.k_i)]
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``baseline_node``."""
+    raise SystemExit(run(BaselineNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,157 @@
+"""
+Analyse runs: bags and/or in-process simulations -> metrics table (Markdown, JSON) + figures.
+
+Usage::
+
+    analyse BAG [BAG ...] [--sim SCENARIO ...] --out DIR [--label NAME ...] [--no-fig2]
+
+Writes into DIR: ``metrics.md`` and ``metrics.json`` (one column / entry per run, see
+``run_metrics``), ``figure2.png`` (baseline-only alpha step at forward, middle and aft c.g.,
+in-process), ``figure3.png`` (the first adaptive run against the first baseline-only run) and
+``comparison.png`` (the first two runs side by side). A bag that was not closed cleanly (recorder
+killed) is analysed up to its last complete chunk with a notice; a bad bag is an error naming
+the file and the problem (exit code 2).
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+import json
+from pathlib import Path
+import sys
+
+from cg_bringup import figures
+from cg_bringup.bag_reader import BagError, read_bag
+from cg_bringup.run_metrics import (as_json, compute_metrics, metrics_table, nominal_alpha,
+                                    RunMetrics)
+from cg_bringup.scenario import get_scenario, Scenario
+from cg_bringup.simulator import SimResult, simulate
+from cg_plant.errors import ParameterError
+import numpy as np
+
+__all__ = ['Analysis', 'Run', 'analyse', 'load_runs', 'main']
+
+FIG2_SCENARIOS = {'c.g. forward (s = 0)': 'fig2_forward', 'c.g. middle (s = 0.5)': 'fig2_middle',
+                  'c.g. aft (s = 1)': 'fig2_aft'}
+
+
+@dataclass
+class Run:
+    """One analysed run: its label, data, where it came from and any reader notices."""
+
+    name: str
+    result: SimResult
+    source: str
+    notices: list[str] = field(default_factory=list)
+    closed_cleanly: bool = True
+
+
+@dataclass
+class Analysis:
+    """What ``analyse`` wrote."""
+
+    metrics: list[RunMetrics]
+    files: dict[str, Path]
+    notices: list[str]
+
+
+def _sim_scenario(name: str, dt_s: float | None, duration_s: float | None) -> Scenario:
+    sc = get_scenario(name)
+    if dt_s is not None:
+        sc = sc.replace(plant={'dt_s': dt_s})
+    if duration_s is not None:
+        sc = sc.replace(duration_s=duration_s)
+    return sc
+
+
+def load_runs(bags: list[Path], sims: list[str] = (), labels: list[str] = (), *,
+              dt_s: float | None = None, duration_s: float | None = None) -> list[Run]:
+    """Read the bags and simulate the scenarios; BagError / ParameterError on bad input."""
+    runs = []
+    for bag in bags:
+        br = read_bag(bag)
+        runs.append(Run(br.name or str(bag), br.result, str(bag), list(br.info.notices),
+                        br.info.closed_cleanly))
+    for name in sims:
+        runs.append(Run(f'sim:{name}', simulate(_sim_scenario(name, dt_s, duration_s)),
+                        f'in-process simulation of {name}'))
+    for run, label in zip(runs, labels):
+        run.name = label
+    return runs
+
+
+def analyse(runs: list[Run], out: Path, *, fig2: bool = True) -> Analysis:
+    """Metrics table and figures of ``runs`` into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    nominals = {id(r): nominal_alpha(r.result.r, float(np.median(np.diff(r.result.t))))
+                for r in runs}
+    metrics = [compute_metrics(r.result, r.name, nominal=nominals[id(r)]) for r in runs]
+    notices = [n for r in runs for n in r.notices]
+    files: dict[str, Path] = {}
+    text = metrics_table(metrics)
+    sources = '\n'.join(f'- {r.name}: {r.source}'
+                        + ('' if r.closed_cleanly else ' (not closed cleanly)') for r in runs)
+    md = f'# Metrics\n\nRuns:\n\n{sources}\n\n{text}'
+    if notices:
+        md += '\nNotices:\n\n' + '\n'.join(f'- {n}' for n in notices) + '\n'
+    files['metrics.md'] = out / 'metrics.md'
+    files['metrics.md'].write_text(md)
+    files['metrics.json'] = out / 'metrics.json'
+    files['metrics.json'].write_text(json.dumps(as_json(metrics, {
+        'sources': {r.name: r.source for r in runs}, 'notices': notices}), indent=2) + '\n')
+    if fig2:
+        fig2_runs = {label: simulate(get_scenario(name)) for label, name in FIG2_SCENARIOS.items()}
+        files['figure2.png'] = figures.figure2(fig2_runs, out / 'figure2.png')
+    adaptive = next((r for r, m in zip(runs, metrics) if m.mrac_active), None)
+    baseline = next((r for r, m in zip(runs, metrics) if not m.mrac_active), None)
+    if adaptive is not None and baseline is not None:
+        files['figure3.png'] = figures.figure3(adaptive.result, baseline.result,
+                                               out / 'figure3.png',
+                                               nominal=nominals[id(adaptive)],
+                                               labels=(adaptive.name, baseline.name))
+    if len(runs) >= 2:
+        files['comparison.png'] = figures.comparison(runs[0].result, runs[1].result,
+                                                     out / 'comparison.png',
+                                                     labels=(runs[0].name, runs[1].name))
+    return Analysis(metrics, files, notices)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='analyse', description=__doc__.split('\n\n')[0])
+    p.add_argument('bags', nargs='*', type=Path, metavar='BAG',
+                   help='bag directory or .mcap file')
+    p.add_argument('--sim', action='append', default=[], metavar='SCENARIO',
+                   help='also simulate this named scenario in-process (repeatable)')
+    p.add_argument('--dt-s', type=float, help='sample time of the --sim runs (s)')
+    p.add_argument('--duration-s', type=float, help='length of the --sim runs (s)')
+    p.add_argument('--label', action='append', default=[], help='run names, in order')
+    p.add_argument('--out', type=Path, required=True, help='output directory')
+    p.add_argument('--no-fig2', action='store_true', help='skip Figure 2 (3 short simulations)')
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point ``analyse``; exit code 2 on a bad bag or scenario."""
+    args = _parser().parse_args(argv)
+    if not args.bags and not args.sim:
+        print('analyse: error: give at least one BAG or --sim SCENARIO', file=sys.stderr)
+        return 2
+    try:
+        runs = load_runs(args.bags, args.sim, args.label, dt_s=args.dt_s,
+                         duration_s=args.duration_s)
+    except (BagError, ParameterError) as err:
+        print(f'analyse: error: {err}', file=sys.stderr)
+        return 2
+    for run in runs:
+        for notice in run.notices:
+            print(f'analyse: notice: {notice}', file=sys.stderr)
+    result = analyse(runs, args.out, fig2=not args.no_fig2)
+    print(metrics_table(result.metrics))
+    for name, path in result.files.items():
+        print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,298 @@
+"""The one description of the node graph: nodes, executables, parameters, remaps.
+
+Both the launch file (``launch/cg_mrac.launch.py``) and the pip-path ``supervisor`` are built
+from this module, so they start the same processes with the same parameter file:
+
+- ``NODES``: the nodes (ROS name, package, executable, remaps), started in this order;
+  ``RECORDER`` is added first when recording.
+- ``NODE_PARAMETERS``: which settings dataclasses each node declares as ROS parameters.
+- ``scenario_params(scenario)``: a ``Scenario`` as the ROS parameter mapping of every node
+  (``{node: {'ros__parameters': {...}}}``); ``build_params`` layers a parameter file, a named
+  scenario, ``section.key=value`` overrides, mode and duration on top of each other.
+- ``node_command(spec, params_file)``: the command line that starts one node.
+- ``run_graph(scenario, ...)``: run a scenario through the real node graph (exit code).
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+from cg_baseline.settings import BaselineSettings
+from cg_bringup.reference import ReferenceSettings
+from cg_bringup.scenario import Scenario, get_scenario
+from cg_mrac.mrac_node_settings import MracNodeSettings
+from cg_mrac.settings import MracSettings
+from cg_plant.errors import ParameterError
+from cg_plant.interfaces import NODE_NAMES
+from cg_plant.node_settings import MODES, PlantNodeSettings, SampleTimeSettings
+from cg_plant.plant_settings import PlantSettings
+from cg_plant.settings import setting_specs
+
+__all__ = ['NODES', 'NODE_PARAMETERS', 'PARAMS_FILE_NAME', 'RECORDER', 'NodeSpec',
+           'build_params', 'default_params', 'default_params_file', 'find_executable', 'graph_nodes',
+           'load_params', 'node_command', 'run_graph', 'scenario_params', 'write_params']
+
+PARAMS_FILE_NAME = 'cg_mrac.yaml'
+_PARAMS_KEY = 'ros__parameters'
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph: ROS node name, package, executable and topic remaps."""
+
+    name: str
+    package: str
+    executable: str
+    remaps: tuple[tuple[str, str], ...] = ()
+
+
+#: The control graph, in start order (the plant last: it starts the clock).
+NODES: tuple[NodeSpec, ...] = (
+    NodeSpec(NODE_NAMES['reference'], 'cg_bringup', 'reference_node'),
+    NodeSpec(NODE_NAMES['baseline'], 'cg_baseline', 'baseline_node'),
+    NodeSpec(NODE_NAMES['mrac'], 'cg_mrac', 'mrac_node'),
+    NodeSpec(NODE_NAMES['plant'], 'cg_plant', 'plant_node'),
+)
+
+#: The bag recorder (issue 4), started first and stopped last when recording.
+RECORDER = NodeSpec(NODE_NAMES['recorder'], 'cg_bringup', 'recorder')
+
+#: Node name -> settings dataclasses whose fields are that node's ROS parameters.
+NODE_PARAMETERS: dict[str, tuple[type, ...]] = {
+    NODE_NAMES['plant']: (PlantSettings, PlantNodeSettings),
+    NODE_NAMES['baseline']: (BaselineSettings, SampleTimeSettings),
+    NODE_NAMES['mrac']: (MracSettings, MracNodeSettings, SampleTimeSettings),
+    NODE_NAMES['reference']: (ReferenceSettings, SampleTimeSettings),
+}
+
+
+def _field_defaults(node: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for cls in NODE_PARAMETERS[node]:
+        for name, (f, _) in setting_specs(cls).items():
+            out[name] = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+    return out
+
+
+def _ros_value(value: Any) -> Any:
+    return [float(v) for v in value] if isinstance(value, (tuple, list)) else value
+
+
+def scenario_params(scenario: Scenario) -> dict[str, dict[str, dict[str, Any]]]:
+    """Every node's ROS parameters for ``scenario`` (the run is the same as ``simulate``)."""
+    dt = {'dt_s': scenario.plant.dt_s}
+    plant = dataclasses.asdict(scenario.plant)
+    plant.update(duration_s=float(scenario.duration_s), mrac_enabled=scenario.mrac_enabled)
+    mrac = dataclasses.asdict(scenario.mrac)
+    mrac.update(law=scenario.law, **dt)
+    sections = {
+        NODE_NAMES['plant']: plant,
+        NODE_NAMES['baseline']: {**dataclasses.asdict(scenario.baseline), **dt},
+        NODE_NAMES['mrac']: mrac,
+        NODE_NAMES['reference']: {**dataclasses.asdict(scenario.reference), **dt},
+    }
+    return {node: {_PARAMS_KEY: {k: _ros_value(v) for k, v in values.items()}}
+            for node, values in sections.items()}
+
+
+def default_params() -> dict[str, dict[str, dict[str, Any]]]:
+    """The default Scenario plus the node settings' defaults: the content of cg_mrac.yaml."""
+    params = scenario_params(Scenario())
+    for node in NODE_PARAMETERS:
+        defaults = {k: _ros_value(v) for k, v in _field_defaults(node).items()}
+        params[node][_PARAMS_KEY] = {**defaults, **params[node][_PARAMS_KEY]}
+    return params
+
+
+def _coerce(node: str, key: str, value: Any) -> Any:
+    """``value`` in the declared type of ``node``'s parameter ``key`` (ints for doubles, ...)."""
+    defaults = _field_defaults(node)
+    if key not in defaults:
+        raise ParameterError(f'{node} has no parameter {key!r}; expected one of '
+                             f'{sorted(defaults)}')
+    default = defaults[key]
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, tuple) and isinstance(value, (list, tuple)):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                for v in value]
+    return value
+
+
+def load_params(path: str | os.PathLike) -> dict[str, dict[str, dict[str, Any]]]:
+    """Read a ROS parameter file (``node: {ros__parameters: {...}}``); unknown names raise."""
+    with open(path, encoding='utf-8') as handle:
+        data = yaml.safe_load(handle) or {}
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for node, section in data.items():
+        node_name = str(node).lstrip('/')
+        if node_name not in NODE_PARAMETERS:
+            raise ParameterError(f'{path}: unknown node {node!r}; expected some of '
+                                 f'{sorted(NODE_PARAMETERS)}')
+        if not isinstance(section, Mapping) or _PARAMS_KEY not in section:
+            raise ParameterError(f'{path}: node {node!r} needs a {_PARAMS_KEY!r} mapping')
+        out[node_name] = {_PARAMS_KEY: {k: _coerce(node_name, k, v)
+                                        for k, v in (section[_PARAMS_KEY] or {}).items()}}
+    return out
+
+
+def _merge(base: Mapping, overlay: Mapping) -> dict:
+    out = {node: {_PARAMS_KEY: dict(section[_PARAMS_KEY])} for node, section in base.items()}
+    for node, section in overlay.items():
+        out.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY].update(section[_PARAMS_KEY])
+    return out
+
+
+def _parse_set(item: str) -> tuple[str, str, Any]:
+    key, sep, text = item.partition('=')
+    node, dot, name = key.strip().partition('.')
+    if not sep or not dot or not name:
+        raise ParameterError(f'--set expects node.parameter=value (e.g. mrac.gamma_z=2.0); '
+                             f'found {item!r}')
+    if node not in NODE_PARAMETERS:
+        raise ParameterError(f'--set {item!r}: unknown node {node!r}; expected one of '
+                             f'{sorted(NODE_PARAMETERS)}')
+    return node, name, _coerce(node, name, yaml.safe_load(text))
+
+
+def build_params(*, params_file: str | os.PathLike | None = None,
+                 scenario: Scenario | str | None = None, sets: Iterable[str] = (),
+                 mode: str | None = None, duration_s: float | None = None,
+                 mrac: bool | None = None) -> dict[str, dict[str, dict[str, Any]]]:
+    """The parameters of every node: file, then scenario, then ``sets``, mode, duration, mrac.
+
+    Parameters
+    ----------
+    params_file : path, optional
+        A ROS parameter file; default ``default_params_file()``.
+    scenario : Scenario or str, optional
+        A scenario (or the name of one in ``SCENARIOS``) laid over the file.
+    sets : iterable of str
+        ``node.parameter=value`` overrides (values parsed as YAML).
+    mode : {'lockstep', 'realtime'}, optional
+    duration_s : float, optional
+        Run length (s).
+    mrac : bool, optional
+        False runs the baseline alone (the MRAC node is not started).
+
+    The plant's ``dt_s`` is copied to every node, so the sample time is set in one place.
+    """
+    params = load_params(params_file if params_file is not None else default_params_file())
+    if scenario is not None:
+        sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+        params = _merge(params, scenario_params(sc))
+    plant = NODE_NAMES['plant']
+    overlay: dict[str, dict[str, dict[str, Any]]] = {}
+    for item in sets:
+        node, name, value = _parse_set(item)
+        overlay.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY][name] = value
+    params = _merge(params, overlay)
+    extra: dict[str, Any] = {}
+    if mode is not None:
+        if mode not in MODES:
+            raise ParameterError(f'mode must be one of {list(MODES)}; found {mode!r}')
+        extra['mode'] = mode
+    if duration_s is not None:
+        extra['duration_s'] = float(duration_s)
+    if mrac is not None:
+        extra['mrac_enabled'] = bool(mrac)
+    params = _merge(params, {plant: {_PARAMS_KEY: extra}})
+    dt = params[plant][_PARAMS_KEY].get('dt_s')
+    if dt is not None:
+        for node in NODE_PARAMETERS:
+            if node != plant:
+                params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['dt_s'] = dt
+    return params
+
+
+def write_params(params: Mapping, path: str | os.PathLike) -> Path:
+    """Write ``params`` as a ROS parameter file; return its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, 'w', encoding='utf-8') as handle:
+        yaml.safe_dump({node: dict(section) for node, section in params.items()}, handle,
+                       sort_keys=False)
+    return path
+
+
+def graph_nodes(params: Mapping) -> list[NodeSpec]:
+    """The nodes to start for ``params`` (no MRAC node when ``plant.mrac_enabled`` is false)."""
+    plant = params.get(NODE_NAMES['plant'], {}).get(_PARAMS_KEY, {})
+    with_mrac = plant.get('mrac_enabled', True)
+    return [spec for spec in NODES if with_mrac or spec.name != NODE_NAMES['mrac']]
+
+
+def _package_root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def _workspace_install() -> Path | None:
+    """``ros2_ws/install`` next to the source tree this module lives in, if present."""
+    for parent in Path(__file__).resolve().parents:
+        candidate = parent / 'install'
+        if (candidate / 'cg_bringup').is_dir():
+            return candidate
+    return None
+
+
+def _prefixes(package: str) -> list[Path]:
+    out = [Path(p) / '' for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    install = _workspace_install()
+    if install is not None:
+        out.append(install / package)
+    return out
+
+
+def find_executable(package: str, executable: str) -> Path:
+    """Path of ``<prefix>/lib/<package>/<executable>``: AMENT_PREFIX_PATH, the workspace, PATH."""
+    for prefix in _prefixes(package):
+        candidate = prefix / 'lib' / package / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    found = shutil.which(executable)
+    if found:
+        return Path(found)
+    raise FileNotFoundError(f'executable {executable!r} of package {package!r} not found under '
+                            f'<prefix>/lib/{package}/ of AMENT_PREFIX_PATH or the workspace, nor '
+                            'on PATH; build the workspace (./run.sh setup) and source it')
+
+
+def default_params_file() -> Path:
+    """The installed ``share/cg_bringup/config/cg_mrac.yaml`` (else the source copy)."""
+    for prefix in _prefixes('cg_bringup'):
+        candidate = prefix / 'share' / 'cg_bringup' / 'config' / PARAMS_FILE_NAME
+        if candidate.is_file():
+            return candidate
+    return _package_root() / 'config' / PARAMS_FILE_NAME
+
+
+def node_command(spec: NodeSpec, params_file: str | os.PathLike,
+                 extra_params: Mapping[str, Any] | None = None) -> list[str]:
+    """The command line that starts ``spec`` with ``params_file`` (and ``-p`` extras)."""
+    cmd = [str(find_executable(spec.package, spec.executable)), '--ros-args',
+           '-r', f'__node:={spec.name}', '--params-file', str(params_file)]
+    for src, dst in spec.remaps:
+        cmd += ['-r', f'{src}:={dst}']
+    for key, value in (extra_params or {}).items():
+        cmd += ['-p', f'{key}:={yaml.safe_dump(value, default_flow_style=True).strip()}']
+    return cmd
+
+
+def run_graph(scenario: Scenario, *, record: Path | None = None, mode: str = 'lockstep',
+              timeout_s: float | None = None, log_dir: Path | None = None,
+              sets: Iterable[str] = ()) -> int:
+    """Run ``scenario`` through the node graph (separate processes); return the exit code.
+
+    0: the run completed. With ``record``, the recorder writes a bag there. ``timeout_s``
+    (wall time, default from the scenario's length) stops a run that hangs (exit code 124).
+    """
+    from cg_bringup.supervisor import Supervisor
+
+    params = build_params(scenario=scenario, sets=sets, mode=mode)
+    return Supervisor(params, record=record, log_dir=log_dir, timeout_s=timeout_s).run()

@@ -1,0 +1,341 @@
+"""
+Recorder node: raw (serialized) subscriptions written to a rosbag2-compatible MCAP bag.
+
+Parameters: ``output_dir`` (bag directory to create, required), ``topics`` (string array; empty =
+every topic of ``cg_plant.interfaces.TOPICS`` plus /parameter_events and /diagnostics),
+``compression`` (zstd | none | lz4), ``chunk_size_kib`` (768, rosbag2's default),
+``flush_period_s`` (1.0: a chunk is finished at least this often, so SIGKILL loses at most that
+much), ``queue_depth`` (10000: reader history per topic), ``status_period_s`` (1.0).
+
+Each message: log time = receive time on the node clock (simulation time with use_sim_time),
+publish time = its header / leading Time stamp when the type has one, else the receive time.
+Subscriptions request the QoS the publishers offer (reliable unless a publisher offers best
+effort; transient local if all do), as rosbag2 does; before a publisher exists, what the graph's
+publishers offer (``cg_plant.interfaces.QOS``: transient local for the data topics, so samples
+sent before discovery matched the recorder still arrive). The channel records the offers seen
+when the first message arrived. Once every subscription exists the node publishes a DiagnosticStatus
+``recorder`` with message ``ready`` on /diagnostics, then its counts every status period.
+SIGINT / SIGTERM: take what is still queued, then write the summary and metadata.yaml.
+
+Run stand-alone: ``ros2 run cg_bringup recorder --ros-args -p output_dir:=/tmp/bag``.
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import time
+
+from cg_bringup.bag_writer import BagWriter, OfferedQos
+from cg_bringup.msg_definition import stamp_from_cdr
+from cg_plant.interfaces import QOS, TOPICS
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = ['EXTRA_TOPICS', 'Recorder', 'default_topics', 'main', 'message_class']
+
+#: Recorded by default besides the graph's own topics.
+EXTRA_TOPICS = {'/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
+                '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+
+
+def default_topics() -> dict[str, str]:
+    """Topic -> type recorded when the ``topics`` parameter is empty."""
+    out = {name: type_ for name, (type_, _) in TOPICS.items()}
+    out.update(EXTRA_TOPICS)
+    return out
+
+
+def message_class(type_name: str) -> type:
+    """Return the Python class of ``pkg/msg/Type`` (no rosidl_runtime_py on the pip path)."""
+    parts = type_name.split('/')
+    if len(parts) == 2:
+        parts = [parts[0], 'msg', parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f'invalid message type {type_name!r}; expected pkg/msg/Type')
+    module = importlib.import_module(f'{parts[0]}.{parts[1]}')
+    try:
+        return getattr(module, parts[2])
+    except AttributeError as err:
+        raise ValueError(f'no message type {parts[2]!r} in {module.__name__}') from err
+
+
+def _offered(profile) -> OfferedQos:
+    def name(policy) -> str:
+        return policy.name.lower()
+    return OfferedQos(history=name(profile.history), depth=int(profile.depth),
+                      reliability=name(profile.reliability),
+                      durability=name(profile.durability),
+                      deadline_ns=int(profile.deadline.nanoseconds),
+                      lifespan_ns=int(profile.lifespan.nanoseconds),
+                      liveliness=name(profile.liveliness),
+                      liveliness_lease_duration_ns=int(
+                          profile.liveliness_lease_duration.nanoseconds),
+                      avoid_ros_namespace_conventions=bool(
+                          profile.avoid_ros_namespace_conventions))
+
+
+class Recorder(Node):
+    """Subscribes raw to the selected topics and appends every message to a ``BagWriter``."""
+
+    #: Messages taken per callback at most (then the executor serves the other topics).
+    _BATCH = 200
+
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        p = self.declare_parameter
+        output_dir = p('output_dir', '').value
+        topics = list(p('topics', Parameter.Type.STRING_ARRAY).value or [])
+        self._compression = p('compression', 'zstd').value
+        chunk_kib = int(p('chunk_size_kib', 768).value)
+        flush_period_s = float(p('flush_period_s', 1.0).value)
+        self._depth = int(p('queue_depth', 10000).value)
+        status_period_s = float(p('status_period_s', 1.0).value)
+        if not output_dir:
+            raise ValueError('parameter output_dir is required: the bag directory to create '
+                             '(--ros-args -p output_dir:=/path/to/bag)')
+        self._wanted = self._select(topics)
+        self._writer = BagWriter(output_dir, chunk_size=chunk_kib * 1024,
+                                 compression=self._compression,
+                                 custom_data={'recorder_topics': ','.join(self._wanted)})
+        self._subs: dict[str, object] = {}
+        self._clock = self.get_clock()
+        self._busy_s = 0.0
+        self._requested: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._subscribe_known()
+        self.create_timer(0.5, self._discover)
+        self.create_timer(flush_period_s, self._writer.flush)
+        self.create_timer(status_period_s, self._publish_status)
+        self.get_logger().info(
+            f'recording {len(self._wanted)} topics to {self._writer.path} '
+            f'(compression {self._compression}, chunks of {chunk_kib} KiB, flushed every '
+            f'{flush_period_s:g} s)')
+        self._publish_status()
+
+    # -- topic selection and subscriptions ----------------------------------------------------
+    @staticmethod
+    def _select(topics: list[str]) -> dict[str, str | None]:
+        known = default_topics()
+        chosen = [t for t in topics if t]
+        if not chosen:
+            return dict(known)
+        return {t if t.startswith('/') else '/' + t: known.get(t) for t in chosen}
+
+    def _request(self, topic: str) -> tuple[ReliabilityPolicy, DurabilityPolicy]:
+        """
+        Return the (reliability, durability) to request on ``topic``.
+
+        With publishers present: rosbag2's adapt_request_to_offers (reliable / transient local
+        only if every publisher offers it). Before any publisher exists: what the graph's
+        publishers will offer (``cg_plant.interfaces.QOS``), so a transient-local request
+        gets the samples published before discovery matched the recorder; else reliable,
+        volatile.
+        """
+        infos = self.get_publishers_info_by_topic(topic)
+        if not infos:
+            rel, dur, _ = QOS.get(topic, ('reliable', 'volatile', 0))
+            return (ReliabilityPolicy.RELIABLE if rel == 'reliable'
+                    else ReliabilityPolicy.BEST_EFFORT,
+                    DurabilityPolicy.TRANSIENT_LOCAL if dur == 'transient_local'
+                    else DurabilityPolicy.VOLATILE)
+        rel = [i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos]
+        dur = [i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos]
+        if any(rel) and not all(rel):
+            self.get_logger().warning(f'some, not all, publishers on {topic} are reliable: '
+                                      'subscribing best effort (messages may be dropped)')
+        return (ReliabilityPolicy.RELIABLE if all(rel) else ReliabilityPolicy.BEST_EFFORT,
+                DurabilityPolicy.TRANSIENT_LOCAL if all(dur) else DurabilityPolicy.VOLATILE)
+
+    def _incompatible(self, topic: str) -> bool:
+        """Return True if a publisher's offer cannot match what ``topic`` requested."""
+        rel, dur = self._requested[topic]
+        for info in self.get_publishers_info_by_topic(topic):
+            offer = info.qos_profile
+            if rel == ReliabilityPolicy.RELIABLE and \
+                    offer.reliability == ReliabilityPolicy.BEST_EFFORT:
+                return True
+            if dur == DurabilityPolicy.TRANSIENT_LOCAL and \
+                    offer.durability == DurabilityPolicy.VOLATILE:
+                return True
+        return False
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        reliability, durability = self._request(topic)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+                         reliability=reliability, durability=durability)
+        old = self._subs.pop(topic, None)
+        if old is not None:
+            self.destroy_subscription(old)
+        self._wanted[topic] = type_name
+        self._requested[topic] = (reliability, durability)
+        self._subs[topic] = self.create_subscription(
+            message_class(type_name), topic, lambda data, t=topic: self._on_message(t, data), qos,
+            raw=True)
+        self.get_logger().info(f'subscribed {topic} [{type_name}] {reliability.name.lower()}, '
+                               f'{durability.name.lower()}')
+
+    def _subscribe_known(self) -> None:
+        for topic, type_name in self._wanted.items():
+            if type_name is not None and topic not in self._subs:
+                self._subscribe(topic, type_name)
+
+    def _discover(self) -> None:
+        """Resolve the types of user-selected topics; follow changes in the publishers' QoS."""
+        pending = [t for t, ty in self._wanted.items() if ty is None]
+        if pending:
+            types = dict(self.get_topic_names_and_types())
+            for topic in pending:
+                if types.get(topic):
+                    self._subscribe(topic, types[topic][0])
+            if all(self._wanted.values()):
+                self._publish_status()
+        for topic in list(self._subs):
+            # An offer the request cannot match (best effort vs reliable, volatile vs transient
+            # local): follow the publishers, as rosbag2 does for late publishers. A compatible
+            # subscription is never recreated (a transient-local one would record the
+            # publisher's history twice).
+            if self._incompatible(topic):
+                self.get_logger().warning(f'a publisher of {topic} offers a QoS the '
+                                          'subscription cannot match: resubscribing')
+                self._subscribe(topic, self._wanted[topic])
+
+    # -- messages -----------------------------------------------------------------------------
+    def _on_message(self, topic: str, data: bytes) -> None:
+        """Subscription callback: write this message, then what else is queued on the topic."""
+        t0 = time.perf_counter()
+        self._write(topic, data)
+        self._take(topic, self._BATCH)
+        self._busy_s += time.perf_counter() - t0
+
+    def _write(self, topic: str, data: bytes) -> None:
+        w = self._writer
+        if not w.has_topic(topic):
+            infos = self.get_publishers_info_by_topic(topic)
+            hashes = [str(i.topic_type_hash) for i in infos]
+            w.add_topic(topic, self._wanted[topic], [_offered(i.qos_profile) for i in infos],
+                        next((h for h in hashes if h.startswith('RIHS')), None))
+        now_ns = self._clock.now().nanoseconds
+        stamp = stamp_from_cdr(data) if w.is_stamped(topic) else None
+        w.write(topic, data, now_ns, now_ns if stamp is None else stamp)
+
+    def _take(self, topic: str, limit: int) -> int:
+        """Take up to ``limit`` queued messages of ``topic`` without the executor; return count."""
+        sub = self._subs[topic]
+        n = 0
+        with sub.handle:
+            while n < limit:
+                taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self._write(topic, taken[0])
+                n += 1
+        return n
+
+    def poll(self, limit: int = 200) -> int:
+        """
+        Take what is queued on every subscription; return how many were written.
+
+        The executor wakes once per message, which caps a Python node near 5 k msg/s; taking in
+        a loop while messages keep coming is several times faster.
+        """
+        t0 = time.perf_counter()
+        n = sum(self._take(topic, limit) for topic in list(self._subs))
+        if n:
+            self._busy_s += time.perf_counter() - t0
+        return n
+
+    def capacity(self) -> float:
+        """Messages per second of time spent taking and writing (the sustainable rate)."""
+        return self._writer.message_count / self._busy_s if self._busy_s > 0 else float('nan')
+
+    # -- status -------------------------------------------------------------------------------
+    @property
+    def ready(self) -> bool:
+        """Return True once every selected topic has a subscription."""
+        return all(t in self._subs for t in self._wanted)
+
+    def _publish_status(self, message: str | None = None) -> None:
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name='recorder',
+                                  hardware_id=str(self._writer.path))
+        if message is None:
+            message = 'ready' if self.ready else 'waiting for topic types'
+            if not self.ready:
+                status.level = DiagnosticStatus.WARN
+        status.message = message
+        counts = self._writer.counts()
+        status.values = [KeyValue(key='messages', value=str(self._writer.message_count)),
+                         KeyValue(key='bag', value=str(self._writer.bag_dir))]
+        status.values += [KeyValue(key=t, value=str(counts.get(t, 0))) for t in self._wanted]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    # -- stopping -----------------------------------------------------------------------------
+    def drain(self, executor, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
+        """Keep taking messages until none arrived for ``quiet_s`` (at most ``limit_s``)."""
+        end = time.monotonic() + limit_s
+        last, quiet_since = -1, time.monotonic()
+        while time.monotonic() < end:
+            if self.poll() == 0:
+                executor.spin_once(timeout_sec=0.05)
+            n = self._writer.message_count
+            if n != last:
+                last, quiet_since = n, time.monotonic()
+            elif time.monotonic() - quiet_since >= quiet_s:
+                break
+
+    def close(self) -> None:
+        """Finalize the bag (summary, statistics, metadata.yaml) and log what was written."""
+        if self._writer.closed:
+            return
+        bag = self._writer.close()
+        counts = ', '.join(f'{t} {n}' for t, n in self._writer.counts().items())
+        self.get_logger().info(f'bag closed: {bag} ({self._writer.message_count} messages: '
+                               f'{counts or "none"}; capacity {self.capacity():.0f} msg/s)')
+
+
+def main(args=None) -> int:
+    """Run the recorder until SIGINT / SIGTERM, then finalize the bag."""
+    stop = {'flag': False}
+
+    def on_signal(signum, frame) -> None:
+        stop['flag'] = True
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        node = Recorder()
+    except Exception as err:  # bad parameters, bag exists: say so and exit non-zero
+        print(f'recorder: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop['flag'] and rclpy.ok():
+            if node.poll() == 0:
+                executor.spin_once(timeout_sec=0.05)
+        node.drain(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close()
+        try:
+            node._publish_status('closed')
+        except Exception:  # noqa: BLE001 - the context may be gone already
+            pass
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

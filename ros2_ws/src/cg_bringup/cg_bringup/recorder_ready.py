@@ -1,0 +1,40 @@
+"""Wait until the recorder node reports ready on /diagnostics (status 'recorder', 'ready').
+
+Used by the supervisor before it starts the control nodes, so the bag holds every sample. Runs a
+short-lived rclpy node in its own context (so it does not disturb a caller that uses rclpy).
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+__all__ = ['wait_until_ready']
+
+
+def wait_until_ready(alive: Callable[[], bool], timeout_s: float, *,
+                     name: str = 'recorder', message: str = 'ready') -> bool:
+    """True once a DiagnosticStatus ``name`` with message ``message`` arrived; False if
+    ``alive()`` turns false or ``timeout_s`` (wall) passes first."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = Context()
+    rclpy.init(context=context)
+    seen = []
+    try:
+        node = rclpy.create_node('supervisor_ready_probe', context=context)
+        node.create_subscription(
+            DiagnosticArray, '/diagnostics',
+            lambda msg: seen.extend(s for s in msg.status
+                                    if s.name == name and s.message == message), 100)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        end = time.monotonic() + timeout_s
+        while not seen and alive() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return bool(seen)

@@ -1,0 +1,70 @@
+"""The reference (pilot command) node: publishes r on /reference, one sample ahead of the plant.
+
+r is a pure function of time (``reference_value(ReferenceSettings, t_ns)``), so on seeing the
+state stamped t_k the node publishes r for t_{k+1} = t_k + dt_ns (and r for t_k first if it has
+not sent it yet): the controllers have r_{k+1} before y_{k+1} arrives and the lock-step costs no
+extra message hop. Every ReferenceSettings field is a live parameter.
+"""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from cg_bringup.reference import ReferenceSettings, reference_value
+from cg_plant.node_settings import SampleTimeSettings
+from cg_plant.ros_messages import VectorWriter, diagnostic_array, stamp_to_ns
+from cg_plant.ros_node import publisher_qos, run, subscriber_qos
+from cg_plant.ros_params import SettingsParameters
+
+__all__ = ['ReferenceNode', 'main']
+
+
+class ReferenceNode(Node):
+    """Publishes r(t_k) stamped t_k, driven by /plant/state."""
+
+    def __init__(self) -> None:
+        super().__init__('reference')
+        self.params = SettingsParameters(self, ReferenceSettings(), self._on_change)
+        self.sample_time = SettingsParameters(self, SampleTimeSettings())
+        self._next_ns = 0  # first stamp not yet published
+        self._out = VectorWriter('/reference')
+        self._pub = self.create_publisher(JointState, '/reference', publisher_qos('/reference'))
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                               publisher_qos('/diagnostics'))
+        self.create_subscription(JointState, '/plant/state', self._on_state,
+                                 subscriber_qos('/plant/state', history=False))
+        self.create_timer(1.0, self._publish_status)
+        self.get_logger().info(f'reference ready: {self.params.settings}')
+
+    def _publish_r(self, t_ns: int) -> None:
+        r = reference_value(self.params.settings, t_ns)
+        self._pub.publish(self._out.fill(t_ns, (r,)))
+        self._next_ns = t_ns + 1
+
+    def _on_state(self, msg: JointState) -> None:
+        t_ns = stamp_to_ns(msg.header.stamp)  # only the stamp is used: r depends on t alone
+        if t_ns >= self._next_ns:
+            self._publish_r(t_ns)
+        ahead = t_ns + self.sample_time.settings.dt_ns
+        if ahead >= self._next_ns:
+            self._publish_r(ahead)
+
+    def _on_change(self, settings: ReferenceSettings, changed: frozenset) -> None:
+        self.get_logger().info(f'reference now {settings} (from the next published sample)')
+
+    def _publish_status(self) -> None:
+        last = max(self._next_ns - 1, 0)
+        self._diag_pub.publish(diagnostic_array(
+            last, 'reference', DiagnosticStatus.OK, 'running',
+            [('t_s', last * 1e-9), ('profile', self.params.settings.profile)],
+            hardware_id='reference'))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``reference_node``."""
+    raise SystemExit(run(ReferenceNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,201 @@
+"""Robustness study of the adaptive laws: grids / random samples, classified, mapped, resumable.
+
+    study grid --laws paper normalised --gammas 10 100 1000 --epsilons 0.01 0.02 \\
+               --amplitudes 0.002 0.02 0.2 --duration 400 --out study_out/paper
+    study sample --n 500 --laws paper --gamma-range 1 1000 --epsilon-range 0.001 0.1 ...
+    study headline --law normalised --gamma 2 --epsilon 0.2 --out study_out/headline
+    study maps --out study_out/paper        (re-draw the maps of saved results)
+
+Every run goes through the batched kernel (cg_bringup.study_kernel, the nodes' maths); results go
+to <out>/results.parquet (and results.csv with --csv), maps to <out>/maps/*.png. Rerunning the
+same command with the same --out resumes: finished batches are kept in <out>/parts/.
+Local processes by default (--jobs), or a Dask cluster with --scheduler tcp://host:8786.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from cg_bringup.study_cases import CG_MOTIONS, Case, grid_cases, sample_cases
+from cg_bringup.study_maps import write_maps
+from cg_bringup.study_metrics import STATUSES, Thresholds
+from cg_bringup.study_runner import read_results, run_study, write_table
+from cg_mrac.laws import LAWS
+
+__all__ = ['HEADLINE_AMPLITUDES', 'headline_cases', 'headline_verdict', 'main', 'summary']
+
+#: Seven amplitudes from 0.002 to 0.2 rad (100x), log spaced.
+HEADLINE_AMPLITUDES = tuple(float(a) for a in np.round(np.geomspace(0.002, 0.2, 7), 6))
+
+
+def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items or ():
+        if '=' not in item:
+            raise SystemExit(f'study: --set expects NAME=VALUE; found {item!r}')
+        key, text = item.split('=', 1)
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
+
+
+def headline_cases(law: str, gamma: float, epsilon: float, extra: dict[str, Any] | None = None,
+                   amplitudes: Sequence[float] = HEADLINE_AMPLITUDES, long_s: float = 1000.0,
+                   seed: int = 0) -> list[Case]:
+    """The headline check: aft c.g. to ``long_s`` and forward c.g. to 200 s at every amplitude,
+    noise off and on; c.g. drift (400 s) and store release (300 s) at 0.002, 0.05 and 0.2 rad."""
+    ex = tuple(sorted((extra or {}).items()))
+    cases = []
+    for noise in (0.0, 1.0):
+        for a in amplitudes:
+            cases.append(Case(law, gamma, epsilon, a, 'aft', noise, long_s, seed=seed, extra=ex))
+            cases.append(Case(law, gamma, epsilon, a, 'forward', noise, 200.0, seed=seed,
+                              extra=ex))
+        for a in (amplitudes[0], 0.05, amplitudes[-1]):
+            cases.append(Case(law, gamma, epsilon, a, 'drift', noise, 400.0, seed=seed, extra=ex))
+            cases.append(Case(law, gamma, epsilon, a, 'step', noise, 300.0, seed=seed, extra=ex))
+    return cases
+
+
+def headline_verdict(rows: Sequence[dict[str, Any]], target: float = 5.0) -> tuple[str, bool]:
+    """Markdown table of the headline rows and whether every requirement holds."""
+    lines = ['| c.g. | noise | amplitude (rad) | class | reduction @200 s | reduction @end | '
+             'RMS vs baseline (% amp) | recovery (s) | ok |', '|---|---|---:|---|---:|---:|---:|'
+             '---:|---|']
+    all_ok = True
+    for r in sorted(rows, key=lambda r: (list(CG_MOTIONS).index(r['cg']), r['noise'],
+                                         r['amplitude_rad'])):
+        if r['cg'] == 'aft':
+            ok = (r['status'] == 'converged' and r['reduction_200'] >= target
+                  and r['reduction_end'] >= target)
+        elif r['cg'] == 'forward':
+            ok = r['status'] != 'unstable' and r['rms_vs_baseline_pct'] < 1.0
+        else:
+            ok = r['status'] != 'unstable' and math.isfinite(r['recovery_s'])
+        all_ok &= ok
+        lines.append(f"| {r['cg']} | x{r['noise']:g} | {r['amplitude_rad']:g} | {r['status']} | "
+                     f"{r['reduction_200']:.1f} | {r['reduction_end']:.1f} | "
+                     f"{r['rms_vs_baseline_pct']:.3f} | {r['recovery_s']:.0f} | "
+                     f"{'yes' if ok else 'NO'} |")
+    return '\n'.join(lines), all_ok
+
+
+def summary(rows: Sequence[dict[str, Any]]) -> str:
+    """Counts of run classes per law and the median error reduction of the converged runs."""
+    lines = ['| law | runs | ' + ' | '.join(STATUSES) + ' | median reduction (converged) |',
+             '|---|---:|' + '---:|' * len(STATUSES) + '---:|']
+    for law in sorted({r['law'] for r in rows}):
+        sub = [r for r in rows if r['law'] == law]
+        counts = [sum(r['status'] == s for r in sub) for s in STATUSES]
+        conv = [r['reduction_end'] for r in sub if r['status'] == 'converged']
+        med = f'{np.median(conv):.1f}' if conv else '-'
+        lines.append(f'| {law} | {len(sub)} | ' + ' | '.join(map(str, counts)) + f' | {med} |')
+    return '\n'.join(lines)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--out', type=Path, required=True, help='output directory (resume key)')
+    p.add_argument('--jobs', type=int, default=None, help='local worker processes (default: all '
+                   'cores this process may use)')
+    p.add_argument('--scheduler', default=None, help='Dask distributed scheduler address, e.g. '
+                   'tcp://10.0.0.5:8786 (default: local processes)')
+    p.add_argument('--batch-size', type=int, default=256, help='cases per kernel batch')
+    p.add_argument('--csv', action='store_true', help='also write results.csv')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    p.add_argument('--no-maps', action='store_true', help='do not draw the PNG maps')
+    p.add_argument('--set', nargs='*', metavar='NAME=VALUE',
+                   help='further MRAC settings for every case (m0=0.002 modification=sigma ...)')
+    p.add_argument('--seed', type=int, default=0, help='noise (and sampling) seed')
+    p.add_argument('--bound-rel', type=float, default=Thresholds.bound_rel,
+                   help='unstable when max |alpha| or |u| exceeds this times the amplitude')
+    p.add_argument('--drift-tol', type=float, default=Thresholds.drift_tol,
+                   help='drifting when |K(T) - K(3T/4)| exceeds this')
+
+
+def _space(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--laws', nargs='+', default=['paper'], choices=sorted(LAWS))
+    p.add_argument('--cg', nargs='+', default=['aft'], choices=list(CG_MOTIONS))
+    p.add_argument('--noise', nargs='+', type=float, default=[0.0],
+                   help='noise levels, multiples of std (0.0005 rad, 0.002 rad/s)')
+    p.add_argument('--duration', type=float, default=200.0, help='run length (s)')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='study', description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='cmd', required=True)
+    g = sub.add_parser('grid', help='full factorial grid')
+    _space(g)
+    g.add_argument('--gammas', nargs='+', type=float, required=True)
+    g.add_argument('--epsilons', nargs='+', type=float, required=True)
+    g.add_argument('--amplitudes', nargs='+', type=float, required=True)
+    _common(g)
+    s = sub.add_parser('sample', help='random (log-uniform) samples')
+    _space(s)
+    s.add_argument('--n', type=int, required=True)
+    s.add_argument('--gamma-range', nargs=2, type=float, required=True)
+    s.add_argument('--epsilon-range', nargs=2, type=float, required=True)
+    s.add_argument('--amplitude-range', nargs=2, type=float, default=[0.002, 0.2])
+    _common(s)
+    h = sub.add_parser('headline', help='the scale-invariance target for one law and tuning')
+    h.add_argument('--law', required=True, choices=sorted(LAWS))
+    h.add_argument('--gamma', type=float, required=True)
+    h.add_argument('--epsilon', type=float, required=True)
+    h.add_argument('--long', type=float, default=1000.0, help='aft-c.g. run length (s)')
+    _common(h)
+    m = sub.add_parser('maps', help='re-draw maps and tables from saved results')
+    m.add_argument('--out', type=Path, required=True)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.cmd == 'maps':
+        rows = read_results(args.out)
+        if not rows:
+            print(f'study: no results under {args.out}/parts', file=sys.stderr)
+            return 1
+        for p in write_maps(rows, args.out / 'maps'):
+            print(f'map written to {p}')
+        print(summary(rows))
+        return 0
+    extra = _parse_set(args.set)
+    if args.cmd == 'grid':
+        cases = grid_cases(args.laws, args.gammas, args.epsilons, args.amplitudes, args.cg,
+                           args.noise, args.duration, extra, args.seed)
+    elif args.cmd == 'sample':
+        cases = sample_cases(args.n, args.laws, tuple(args.gamma_range),
+                             tuple(args.epsilon_range), tuple(args.amplitude_range), args.cg,
+                             args.noise, args.duration, extra, args.seed)
+    else:
+        cases = headline_cases(args.law, args.gamma, args.epsilon, extra, long_s=args.long,
+                               seed=args.seed)
+    th = Thresholds(bound_rel=args.bound_rel, drift_tol=args.drift_tol)
+    rows = run_study(cases, args.out, jobs=args.jobs, scheduler=args.scheduler,
+                     batch_size=args.batch_size, thresholds=th, progress=not args.no_progress)
+    write_table(rows, args.out / 'results.parquet')
+    print(f'results written to {args.out / "results.parquet"} ({len(rows)} runs)')
+    if args.csv:
+        write_table(rows, args.out / 'results.csv')
+    if not args.no_maps and args.cmd != 'headline':
+        for p in write_maps(rows, args.out / 'maps'):
+            print(f'map written to {p}')
+    print(summary(rows))
+    if args.cmd == 'headline':
+        table, ok = headline_verdict(rows)
+        (args.out / 'headline.md').write_text(table + '\n')
+        print(table)
+        print(f'headline target {"MET" if ok else "NOT met"}')
+        return 0 if ok else 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

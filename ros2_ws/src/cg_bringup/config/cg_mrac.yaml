@@ -1,0 +1,60 @@
+# The one parameter file of the cg-mrac graph (every node reads it; see cg_bringup/graph.py).
+# Generated from the settings dataclasses: graph.write_params(graph.default_params(), ...).
+# The supervisor lays --scenario / --set / --mode / --duration-s over it; dt_s is copied from
+# the plant to every node.
+plant:
+  ros__parameters:
+    dt_s: 0.001
+    cg_schedule: constant
+    cg_s_start: 0.0
+    cg_s_end: 1.0
+    cg_t_start_s: 0.0
+    cg_t_end_s: 300.0
+    noise_alpha_rad: 0.0
+    noise_q_rad_s: 0.0
+    seed: 0
+    u_limit_rad: 0.0
+    mode: lockstep
+    rate_hz: 0.0
+    duration_s: 200.0
+    mrac_enabled: true
+    mrac_timeout_s: 1.0
+    baseline_timeout_s: 5.0
+    start_timeout_s: 60.0
+    wait_for: ''
+    diagnostics_period_s: 1.0
+baseline:
+  ros__parameters:
+    q_alpha: 1.0
+    q_q: 0.0
+    r_weight: 1.0
+    k_i: 0.5
+    dt_s: 0.001
+mrac:
+  ros__parameters:
+    gamma_z: 100.0
+    gamma_r: 100.0
+    epsilon: 0.02
+    kz_max: 1.0
+    kr_max: 1.0
+    eps_p: 0.1
+    adaptation_enabled: true
+    gamma_i: 100.0
+    ki_max: 1.0
+    gamma_n: 2.0
+    epsilon_n: 0.3
+    m0: 0.002
+    modification: none
+    sigma: 0.0
+    law: paper
+    dt_s: 0.001
+reference:
+  ros__parameters:
+    profile: square
+    amplitude_rad: 0.05
+    period_s: 20.0
+    t_start_s: 0.0
+    sequence:
+    - 0.0
+    - 0.0
+    dt_s: 0.001

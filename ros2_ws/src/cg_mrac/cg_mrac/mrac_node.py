@@ -1,0 +1,94 @@
+"""The MRAC augmentor node: /plant/state + /reference -> /mrac/output (u_ad, gains, error).
+
+Calls ``make_law(law, MracSettings).step`` once per sample, exactly as ``cg_bringup.simulator``
+does. Every MracSettings field is a live parameter (``ros2 param set /mrac gamma_z 2.0`` acts from
+the next sample; the active gamma_z, gamma_r, epsilon and adaptation flag travel in every
+/mrac/output sample), ``law`` is read-only. Services: ``~/reset_gains`` (std_srvs/Trigger) zeroes
+K_z and K_r; ``~/set_adaptation`` (std_srvs/SetBool) sets ``adaptation_enabled``.
+"""
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from cg_mrac.laws import make_law
+from cg_mrac.mrac_node_settings import MracNodeSettings
+from cg_mrac.settings import MracSettings
+from cg_plant.controller_node import ControllerNode
+from cg_plant.ros_messages import VectorWriter, diagnostic_array
+from cg_plant.ros_node import publisher_qos, run
+from cg_plant.ros_params import SettingsParameters
+
+__all__ = ['MracNode', 'main']
+
+
+class MracNode(ControllerNode):
+    """Robust MRAC as a lock-step node with live gains and adaptation services."""
+
+    def __init__(self) -> None:
+        super().__init__('mrac')
+        self.node_params = SettingsParameters(self, MracNodeSettings())
+        self.params = SettingsParameters(self, MracSettings(), self._on_change)
+        self.law = make_law(self.node_params.settings.law, self.params.settings)
+        self._out = VectorWriter('/mrac/output')
+        self._pub = self.create_publisher(JointState, '/mrac/output',
+                                          publisher_qos('/mrac/output'))
+        self.create_service(Trigger, '~/reset_gains', self._reset_gains)
+        self.create_service(SetBool, '~/set_adaptation', self._set_adaptation)
+        self.get_logger().info(f'mrac ready: law {self.law.name!r}, {self.params.settings}')
+
+    def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
+        """u_ad for the sample stamped ``t_ns``; the gains then adapt."""
+        cfg = self.law.settings
+        out = self.law.step(y, r, self.dt_s)
+        self._pub.publish(self._out.fill(t_ns, (
+            out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
+            float(out.in_deadzone), float(out.projecting), cfg.gamma_z, cfg.gamma_r,
+            cfg.epsilon, float(cfg.adaptation_enabled))))
+
+    def _on_change(self, settings: MracSettings, changed: frozenset) -> None:
+        self.law.update_settings(**{name: getattr(settings, name) for name in changed})
+        text = ', '.join(f'{n} = {getattr(settings, n)}' for n in sorted(changed))
+        self.get_logger().info(f'{text} from the sample after t = {self._last_t_ns * 1e-9:.3f} s')
+        self._publish_settings(f'retuned: {text}')
+
+    def _publish_settings(self, message: str) -> None:
+        values = [(f'active.{n}', getattr(self.law.settings, n))
+                  for n in self.params.names]
+        self._diag_pub.publish(diagnostic_array(self._last_t_ns, 'mrac', DiagnosticStatus.OK,
+                                                message, values, hardware_id='mrac'))
+
+    def _reset_gains(self, request: Trigger.Request, response: Trigger.Response):
+        self.law.reset_gains()
+        response.success = True
+        response.message = f'K_z and K_r zeroed after t = {self._last_t_ns * 1e-9:.3f} s'
+        self.get_logger().info(response.message)
+        self._publish_settings('gains reset')
+        return response
+
+    def _set_adaptation(self, request: SetBool.Request, response: SetBool.Response):
+        result = self.set_parameters([Parameter('adaptation_enabled', Parameter.Type.BOOL,
+                                                bool(request.data))])[0]
+        response.success = result.successful
+        response.message = (f"adaptation {'enabled' if request.data else 'disabled'}"
+                            if result.successful else result.reason)
+        return response
+
+    def status_values(self) -> list[tuple[str, object]]:
+        """The gains and the adaptation state in the status."""
+        st = self.law.state
+        return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
+                ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r)),
+                ('adaptation_enabled', self.law.settings.adaptation_enabled)]
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``mrac_node``."""
+    raise SystemExit(run(MracNode, args))
+
+
+if __name__ == '__main__':
+    main()

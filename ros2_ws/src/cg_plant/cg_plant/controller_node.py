@@ -1,0 +1,108 @@
+"""The shared shape of the controller nodes: pair y_k with r_k, step, publish, report health.
+
+``ControllerNode`` subscribes /plant/state and /reference, pairs them by stamp
+(``SamplePairing``), calls ``compute(t_ns, y, r)`` once per sample (the subclass calls its pure
+step function there and publishes) and publishes its status on /diagnostics. A malformed input
+is rejected and counted; the last good value of that input stands in for it, so the lock-step
+goes on.
+"""
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from cg_plant.node_settings import SampleTimeSettings
+from cg_plant.ros_messages import MessageError, diagnostic_array, read_vector, stamp_to_ns
+from cg_plant.ros_node import publisher_qos, subscriber_qos
+from cg_plant.ros_params import SettingsParameters
+from cg_plant.sample_pairing import SamplePairing
+
+__all__ = ['ControllerNode']
+
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+class ControllerNode(Node):
+    """Base of the baseline and MRAC nodes (see module docstring)."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.sample_time = SettingsParameters(self, SampleTimeSettings())
+        self.pairing = SamplePairing()
+        self.rejected = {'/plant/state': 0, '/reference': 0}
+        self.steps = 0
+        self._last_y: np.ndarray | None = None
+        self._last_r: float | None = None
+        self._last_t_ns = 0
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                               publisher_qos('/diagnostics'))
+        # /plant/state without history: a restarted controller starts from the current sample.
+        self.create_subscription(JointState, '/plant/state', self._on_state,
+                                 subscriber_qos('/plant/state', history=False))
+        self.create_subscription(JointState, '/reference', self._on_reference,
+                                 subscriber_qos('/reference'))
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_status)
+
+    @property
+    def dt_s(self) -> float:
+        """Sample time (s)."""
+        return self.sample_time.settings.dt_s
+
+    def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
+        """Step the control law for the sample stamped ``t_ns`` and publish (subclass)."""
+        raise NotImplementedError
+
+    def status_values(self) -> list[tuple[str, object]]:
+        """Extra key/values of the /diagnostics status (subclass may extend)."""
+        return []
+
+    def _on_state(self, msg: JointState) -> None:
+        t_ns = stamp_to_ns(msg.header.stamp)
+        try:
+            y = read_vector('/plant/state', msg)
+            self._last_y = y
+        except MessageError as err:
+            self._reject('/plant/state', err)
+            if self._last_y is None:
+                return
+            y = self._last_y
+        self.pairing.add_state(t_ns, y)
+        self._run_ready()
+
+    def _on_reference(self, msg: JointState) -> None:
+        t_ns = stamp_to_ns(msg.header.stamp)
+        try:
+            r = float(read_vector('/reference', msg)[0])
+            self._last_r = r
+        except MessageError as err:
+            self._reject('/reference', err)
+            if self._last_r is None:
+                return
+            r = self._last_r
+        self.pairing.add_reference(t_ns, r)
+        self._run_ready()
+
+    def _run_ready(self) -> None:
+        for t_ns, y, r in self.pairing.ready():
+            self.compute(t_ns, y, r)
+            self.steps += 1
+            self._last_t_ns = t_ns
+
+    def _reject(self, topic: str, err: MessageError) -> None:
+        self.rejected[topic] += 1
+        self.get_logger().warn(f'rejected message #{self.rejected[topic]} on {topic}: {err}',
+                               throttle_duration_sec=1.0)
+
+    def publish_status(self) -> None:
+        """Publish this node's health on /diagnostics."""
+        bad = sum(self.rejected.values())
+        level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        message = f'{bad} malformed input message(s) rejected' if bad else 'running'
+        values = [('steps', self.steps), ('t_s', self._last_t_ns * 1e-9),
+                  ('rejected_state', self.rejected['/plant/state']),
+                  ('rejected_reference', self.rejected['/reference']),
+                  ('stale_samples', self.pairing.stale)] + self.status_values()
+        self._diag_pub.publish(diagnostic_array(self._last_t_ns, self.get_name(), level, message,
+                                                values, hardware_id=self.get_name()))

@@ -1,0 +1,71 @@
+"""Node-level tunables that are not part of the control problem: time mode, rates, timeouts.
+
+``PlantNodeSettings`` are the plant node's run parameters (lock-step / real-time, run length,
+fault timeouts); ``SampleTimeSettings`` gives the controller and reference nodes the sample time
+dt_s (the graph copies the plant's value to every node). Declared as settings dataclasses so the
+nodes turn them into ROS parameters and the README table is generated from them.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from cg_plant.plant_settings import PlantSettings
+from cg_plant.settings import setting, validate_settings
+
+__all__ = ['MODES', 'PlantNodeSettings', 'SampleTimeSettings']
+
+MODES = ('lockstep', 'realtime')
+
+_DT_FIELD = {f.name: f for f in dataclasses.fields(PlantSettings)}['dt_s']
+
+
+@dataclass(frozen=True)
+class PlantNodeSettings:
+    """How the plant node runs the simulation (time mode, run length, fault handling)."""
+
+    mode: str = setting('lockstep', "Time mode: 'lockstep' (advance when u_bl and u_ad for t_k "
+                        "arrived) or 'realtime' (wall-clock timer, zero-order hold)",
+                        choices=MODES, read_only=True)
+    rate_hz: float = setting(0.0, 'Real-time mode step rate (0: 1/dt_s, i.e. true real time)',
+                             unit='Hz', lo=0.0, hi=1.0e5, read_only=True)
+    duration_s: float = setting(200.0, 'Run length in simulation time; the run has '
+                                'round(duration_s / dt_s) steps', unit='s', lo=0.0,
+                                lo_open=True, hi=1.0e6, read_only=True)
+    mrac_enabled: bool = setting(True, 'Expect u_ad from the MRAC node (false: baseline alone)',
+                                 read_only=True)
+    mrac_timeout_s: float = setting(1.0, 'Wall time without u_ad after which the plant goes on '
+                                    'with u_ad = 0 (MRAC lost)', unit='s', lo=0.0, lo_open=True,
+                                    hi=600.0)
+    baseline_timeout_s: float = setting(5.0, 'Wall time without u_bl after which the run ends '
+                                        'with an error (baseline lost)', unit='s', lo=0.0,
+                                        lo_open=True, hi=3600.0)
+    start_timeout_s: float = setting(60.0, 'Wall time allowed for the graph to come up and '
+                                     'answer step 0', unit='s', lo=0.0, lo_open=True, hi=3600.0)
+    wait_for: str = setting('', 'Comma-separated names of extra nodes (e.g. recorder) that '
+                            'must subscribe /plant/state or /plant/applied before step 0',
+                            read_only=True)
+    diagnostics_period_s: float = setting(1.0, 'Period of the /diagnostics status', unit='s',
+                                          lo=0.05, hi=60.0, read_only=True)
+
+    def __post_init__(self) -> None:
+        validate_settings(self)
+
+    def extra_nodes(self) -> tuple[str, ...]:
+        """The node names listed in ``wait_for``."""
+        return tuple(n.strip() for n in self.wait_for.split(',') if n.strip())
+
+
+@dataclass(frozen=True)
+class SampleTimeSettings:
+    """The sample time of a controller or reference node (the same value as the plant's)."""
+
+    dt_s: float = dataclasses.field(default=_DT_FIELD.default, metadata=_DT_FIELD.metadata)
+
+    def __post_init__(self) -> None:
+        validate_settings(self)
+
+    @property
+    def dt_ns(self) -> int:
+        """Sample time in whole nanoseconds."""
+        return int(round(self.dt_s * 1e9))

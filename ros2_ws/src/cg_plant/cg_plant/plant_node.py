@@ -1,0 +1,335 @@
+"""The plant simulator node: owns simulation time, publishes /clock, /plant/state, /plant/applied.
+
+Per step k (t_k = k * dt_ns), as in ``cg_bringup.simulator``: ``PitchPlant.measure()`` gives y_k,
+published on /plant/state; when u_bl and u_ad stamped t_k are in, ``PitchPlant.step(u_bl + u_ad)``
+applies them (elevator limit inside) and /plant/applied reports what was applied.
+
+Lock-step mode advances as soon as both inputs of step k arrived (deterministic, as fast as the
+graph allows). Real-time mode steps on a wall-clock timer at ``rate_hz`` with a zero-order hold of
+the latest inputs and reports step-to-control latency and missed deadlines.
+
+Faults: no u_ad within ``mrac_timeout_s`` -> the plant goes on with u_ad = 0 (WARN on
+/diagnostics) and takes u_ad back as soon as the MRAC answers again; no u_bl within
+``baseline_timeout_s`` -> the run ends with an error (exit code 3). Malformed input messages are
+rejected and counted, and the last good value stands in for them.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from cg_plant.interfaces import NODE_NAMES
+from cg_plant.node_settings import PlantNodeSettings
+from cg_plant.plant_settings import PlantSettings
+from cg_plant.ros_messages import (MessageError, VectorWriter, diagnostic_array, ns_to_stamp,
+                                   read_vector, stamp_to_ns)
+from cg_plant.ros_node import publisher_qos, run, subscriber_qos
+from cg_plant.ros_params import SettingsParameters
+
+__all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'PlantNode', 'main']
+
+EXIT_BASELINE_LOST = 3
+EXIT_GRAPH_INCOMPLETE = 4
+WATCHDOG_PERIOD_S = 0.02
+
+
+class LatencyStats:
+    """Step-to-control latency samples (s) and missed deadlines of the real-time mode."""
+
+    def __init__(self) -> None:
+        self.samples: list[float] = []
+        self.missed = 0
+        self.ticks = 0
+        self.max_tick_late_s = 0.0
+
+    def summary(self) -> list[tuple[str, object]]:
+        """Key/values in microseconds (mean, p50, p99, max) plus the deadline counts."""
+        lat = np.array(self.samples) * 1e6 if self.samples else np.zeros(1)
+        return [('latency_mean_us', round(float(lat.mean()), 1)),
+                ('latency_p50_us', round(float(np.percentile(lat, 50)), 1)),
+                ('latency_p99_us', round(float(np.percentile(lat, 99)), 1)),
+                ('latency_max_us', round(float(lat.max()), 1)),
+                ('missed_deadlines', self.missed), ('ticks', self.ticks),
+                ('max_tick_late_us', round(self.max_tick_late_s * 1e6, 1))]
+
+
+class PlantNode(Node):
+    """Pitch plant simulator, lock-step or real-time (see module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAMES['plant'])
+        self.params = SettingsParameters(self, PlantSettings(), self._on_plant_change)
+        self.run_params = SettingsParameters(self, PlantNodeSettings())
+        cfg, run_cfg = self.params.settings, self.run_params.settings
+        self.plant = cfg.make_plant()
+        self.dt_ns = cfg.dt_ns
+        self.n_steps = int(round(run_cfg.duration_s / cfg.dt_s))
+        self.realtime = run_cfg.mode == 'realtime'
+        self.exit_code: int | None = None
+        self._started = False
+        self._created_wall = time.monotonic()
+        self._state_wall = 0.0
+        self._u_bl: float | None = None   # inputs stamped t_k (lock-step), None = not yet in
+        self._u_ad: float | None = None
+        self._bl_wall = self._ad_wall = 0.0  # arrival of the inputs stamped t_k
+        self._bl_seen = self._ad_seen = 0.0  # arrival of any valid input
+        self._good_bl = 0.0                # last good values (ZOH in real time, stand-in)
+        self._good_ad = 0.0
+        self._mrac = 'ok' if run_cfg.mrac_enabled else 'disabled'
+        self.rejected = {'/baseline/output': 0, '/mrac/output': 0}
+        self.fallback_steps = 0
+        self.mrac_losses = 0
+        self.latency = LatencyStats()
+        self._run_wall0 = 0.0
+        self._state = VectorWriter('/plant/state')
+        self._applied = VectorWriter('/plant/applied')
+        self._clock_msg = Clock()
+        self._pub_state = self.create_publisher(JointState, '/plant/state',
+                                                publisher_qos('/plant/state'))
+        self._pub_applied = self.create_publisher(JointState, '/plant/applied',
+                                                  publisher_qos('/plant/applied'))
+        self._pub_clock = self.create_publisher(Clock, '/clock', publisher_qos('/clock'))
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                               publisher_qos('/diagnostics'))
+        self.create_subscription(JointState, '/baseline/output', self._on_baseline,
+                                 subscriber_qos('/baseline/output'))
+        if run_cfg.mrac_enabled:
+            self.create_subscription(JointState, '/mrac/output', self._on_mrac,
+                                     subscriber_qos('/mrac/output'))
+        self._watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watch)
+        self.create_timer(run_cfg.diagnostics_period_s, self.publish_status)
+        self.get_logger().info(
+            f'plant ready: {run_cfg.mode}, {self.n_steps} steps of {cfg.dt_s} s, '
+            f'mrac {self._mrac}; waiting for {sorted(self._expected_nodes())}')
+
+    # ---- time and start-up -------------------------------------------------------------
+    @property
+    def k(self) -> int:
+        """Current step index."""
+        return self.plant.k
+
+    @property
+    def t_ns(self) -> int:
+        """Simulation time of the current step (ns)."""
+        return self.plant.k * self.dt_ns
+
+    def _expected_nodes(self) -> set[str]:
+        names = {NODE_NAMES['baseline'], NODE_NAMES['reference']}
+        if self._mrac != 'disabled':
+            names.add(NODE_NAMES['mrac'])
+        return names | set(self.run_params.settings.extra_nodes())
+
+    def _missing_nodes(self) -> set[str]:
+        on_state = {i.node_name for i in self.get_subscriptions_info_by_topic('/plant/state')}
+        on_applied = {i.node_name for i in
+                      self.get_subscriptions_info_by_topic('/plant/applied')}
+        extra = set(self.run_params.settings.extra_nodes())
+        missing = (self._expected_nodes() - extra - on_state) | (extra - on_state - on_applied)
+        if not missing and self._pub_state.get_subscription_count() < len(on_state):
+            missing = {'(matching /plant/state)'}
+        return missing
+
+    def _start(self) -> None:
+        self._started = True
+        self._run_wall0 = time.monotonic()
+        self.get_logger().info('all nodes up: step 0')
+        if self.realtime:
+            rate = self.run_params.settings.rate_hz or 1.0 / self.params.settings.dt_s
+            self._period_s = 1.0 / rate
+            self.create_timer(self._period_s, self._tick)
+        self._publish_state()
+
+    # ---- inputs -----------------------------------------------------------------------
+    def _read(self, topic: str, msg: JointState, last_good: float) -> float:
+        try:
+            return float(read_vector(topic, msg)[0])
+        except MessageError as err:
+            self.rejected[topic] += 1
+            self.get_logger().warn(f'rejected message #{self.rejected[topic]} on {topic}: {err}; '
+                                   f'holding {last_good}', throttle_duration_sec=1.0)
+            return last_good
+
+    def _on_baseline(self, msg: JointState) -> None:
+        t_ns = stamp_to_ns(msg.header.stamp)
+        value = self._read('/baseline/output', msg, self._good_bl)
+        self._good_bl = value
+        self._bl_seen = time.monotonic()
+        if self._started and t_ns == self.t_ns and self._u_bl is None:
+            self._u_bl = value
+            self._bl_wall = time.monotonic()
+            self._try_step()
+
+    def _on_mrac(self, msg: JointState) -> None:
+        t_ns = stamp_to_ns(msg.header.stamp)
+        value = self._read('/mrac/output', msg, self._good_ad)
+        self._good_ad = value
+        self._ad_seen = time.monotonic()
+        if self._mrac == 'lost':
+            self._mrac = 'ok'
+            self._report(DiagnosticStatus.OK, 'mrac back: u_ad applied again')
+        if self._started and t_ns == self.t_ns and self._u_ad is None:
+            self._u_ad = value
+            self._ad_wall = time.monotonic()
+            self._try_step()
+
+    # ---- stepping ---------------------------------------------------------------------
+    def _publish_state(self) -> None:
+        y = self.plant.measure()
+        self._u_bl = self._u_ad = None
+        self._clock_msg.clock = ns_to_stamp(self.t_ns)
+        self._pub_clock.publish(self._clock_msg)
+        self._state_wall = time.monotonic()
+        self._pub_state.publish(self._state.fill(self.t_ns, y))
+
+    def _inputs_in(self) -> bool:
+        return self._u_bl is not None and (self._mrac != 'ok' or self._u_ad is not None)
+
+    def _try_step(self) -> None:
+        if self.realtime or not self._inputs_in():
+            return
+        self._advance(self._u_bl, self._u_ad if self._u_ad is not None else 0.0)
+
+    def _advance(self, u_bl: float, u_ad: float) -> None:
+        mrac_ok = self._mrac == 'ok' and (self._u_ad is not None or self.realtime)
+        if not mrac_ok:
+            u_ad = 0.0
+            self.fallback_steps += self._mrac != 'disabled'
+        t_ns, x = self.t_ns, self.plant.x
+        applied = self.plant.step(u_bl + u_ad)
+        self._pub_applied.publish(self._applied.fill(
+            t_ns, (applied.u_applied, u_bl, u_ad, x[0], x[1], applied.s, float(mrac_ok))))
+        if self.k >= self.n_steps:
+            self._finish(0, f'run complete: {self.n_steps} steps')
+        else:
+            self._publish_state()
+
+    def _tick(self) -> None:
+        """Real-time step: apply the latest inputs (ZOH), then sense and publish the next y."""
+        if self.exit_code is not None:
+            return
+        lat = self.latency
+        lat.ticks += 1
+        now = time.monotonic()
+        lat.max_tick_late_s = max(lat.max_tick_late_s,
+                                  now - (self._run_wall0 + lat.ticks * self._period_s))
+        if self._inputs_in():
+            waits = [self._bl_wall] + ([self._ad_wall] if self._mrac == 'ok' else [])
+            lat.samples.append(max(waits) - self._state_wall)
+        else:
+            lat.missed += 1
+        self._advance(self._good_bl, self._good_ad)
+
+    # ---- watchdog, faults, end --------------------------------------------------------
+    def _watch(self) -> None:
+        if self.exit_code is not None:
+            return
+        now = time.monotonic()
+        cfg = self.run_params.settings
+        if not self._started:
+            missing = self._missing_nodes()
+            if not missing:
+                self._start()
+            elif now - self._created_wall > cfg.start_timeout_s:
+                self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after '
+                             f'{cfg.start_timeout_s} s: no {sorted(missing)} on /plant/state')
+            return
+        if self.realtime:
+            bl_wait = now - max(self._bl_seen, self._run_wall0)
+            ad_wait = now - max(self._ad_seen, self._run_wall0)
+            bl_first, ad_first = self._bl_seen == 0.0, self._ad_seen == 0.0
+        else:
+            bl_wait = ad_wait = now - self._state_wall
+            bl_first = ad_first = self.k == 0
+        bl_timeout = cfg.start_timeout_s if bl_first else cfg.baseline_timeout_s
+        ad_timeout = cfg.start_timeout_s if ad_first else cfg.mrac_timeout_s
+        if (self.realtime or self._u_bl is None) and bl_wait > bl_timeout:
+            self._finish(EXIT_BASELINE_LOST, f'baseline lost: no u_bl for {bl_timeout} s at '
+                         f't = {self.t_ns * 1e-9:.3f} s; ending the run')
+            return
+        if (self._mrac == 'ok' and (self.realtime or self._u_ad is None)
+                and ad_wait > ad_timeout):
+            self._mrac = 'lost'
+            self.mrac_losses += 1
+            self._report(DiagnosticStatus.WARN,
+                         f'mrac lost: no u_ad for {ad_timeout} s at t = {self.t_ns * 1e-9:.3f} s;'
+                         ' continuing on u_bl alone (u_ad = 0)')
+            self._try_step()
+
+    def _finish(self, code: int, message: str) -> None:
+        self.exit_code = code
+        level = DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR
+        self._report(level, message)
+        self._watchdog.cancel()
+
+    def drain(self) -> None:
+        """Wait (briefly) until subscribers acknowledged everything published."""
+        for pub in (self._pub_applied, self._pub_state, self._pub_diag):
+            pub.wait_for_all_acked(Duration(seconds=1.0))
+
+    def on_shutdown(self) -> None:
+        """Log the run summary (steps/s, faults, real-time latency)."""
+        self.get_logger().info('summary: ' + ', '.join(f'{k}={v}' for k, v in self._values()))
+
+    # ---- diagnostics ------------------------------------------------------------------
+    def _values(self) -> list[tuple[str, object]]:
+        elapsed = time.monotonic() - self._run_wall0 if self._started else 0.0
+        values = [('step', self.k), ('t_s', self.t_ns * 1e-9), ('n_steps', self.n_steps),
+                  ('mode', self.run_params.settings.mode), ('mrac', self._mrac),
+                  ('mrac_losses', self.mrac_losses), ('fallback_steps', self.fallback_steps),
+                  ('rejected_u_bl', self.rejected['/baseline/output']),
+                  ('rejected_u_ad', self.rejected['/mrac/output']),
+                  ('steps_per_s', round(self.k / elapsed, 1) if elapsed > 0 else 0.0)]
+        if self.realtime:
+            values += self.latency.summary()
+        return values
+
+    def _report(self, level: bytes, message: str) -> None:
+        log = {DiagnosticStatus.OK: self.get_logger().info,
+               DiagnosticStatus.WARN: self.get_logger().warn}.get(level, self.get_logger().error)
+        log(message)
+        self._pub_diag.publish(diagnostic_array(self.t_ns, 'plant', level, message,
+                                                self._values(), hardware_id='plant'))
+
+    def publish_status(self) -> None:
+        """Periodic health on /diagnostics."""
+        if self.exit_code is not None:
+            return
+        bad = sum(self.rejected.values())
+        if not self._started:
+            level, message = DiagnosticStatus.OK, 'waiting for nodes'
+        elif self._mrac == 'lost':
+            level, message = DiagnosticStatus.WARN, 'mrac lost: running on u_bl alone'
+        elif bad:
+            level, message = DiagnosticStatus.WARN, f'{bad} malformed input message(s) rejected'
+        else:
+            level, message = DiagnosticStatus.OK, 'running'
+        self._pub_diag.publish(diagnostic_array(self.t_ns, 'plant', level, message,
+                                                self._values(), hardware_id='plant'))
+
+    # ---- live parameters --------------------------------------------------------------
+    def _on_plant_change(self, settings: PlantSettings, changed: frozenset) -> None:
+        """c.g. schedule and elevator limit act from the next step; a noise change restarts the
+        noise sequence from ``seed``."""
+        if changed & {'noise_alpha_rad', 'noise_q_rad_s'}:
+            new = settings.make_plant()
+            new.x, new.k = self.plant.x.copy(), self.plant.k
+            self.plant = new
+        else:
+            self.plant.schedule = settings.schedule()
+            self.plant.u_limit_rad = settings.u_limit_rad or None
+        self.get_logger().info(f'plant settings now {settings} (from step {self.k + 1})')
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``plant_node``; exit code 0 when the run completes."""
+    raise SystemExit(run(PlantNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,108 @@
+"""What every node of the graph shares: QoS profiles, the Jazzy main() shape, a start-up guard.
+
+``run(make_node)`` creates the node, spins it until it finishes (``node.exit_code`` set) or
+SIGINT/SIGTERM arrives, and shuts down without a traceback: the signals set a flag checked
+between callbacks, so no callback is cut off half-way and the context stays valid until the
+node has logged its summary and been destroyed. A node whose parameters are bad exits with code 2 and a one-line
+error naming the parameter.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from cg_plant.errors import ParameterError
+from cg_plant.interfaces import QOS
+
+__all__ = ['EXIT_BAD_PARAMETERS', 'publisher_qos', 'run', 'subscriber_qos']
+
+EXIT_BAD_PARAMETERS = 2
+SPIN_TIMEOUT_S = 0.1
+
+
+def _profile(reliability: str, durability: str, depth: int) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=(ReliabilityPolicy.RELIABLE if reliability == 'reliable'
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if durability == 'transient_local'
+                    else DurabilityPolicy.VOLATILE))
+
+
+def publisher_qos(topic: str) -> QoSProfile:
+    """The QoS every publisher of ``topic`` uses (``interfaces.QOS``)."""
+    return _profile(*QOS[topic])
+
+
+def subscriber_qos(topic: str, *, history: bool = True) -> QoSProfile:
+    """QoS for a subscriber of ``topic``; ``history=False`` asks for no late-joiner history."""
+    reliability, durability, depth = QOS[topic]
+    return _profile(reliability, durability if history else 'volatile', depth)
+
+
+def make_executor() -> Executor:
+    """The executor of the graph's nodes: ``CG_MRAC_EXECUTOR=events`` picks rclpy's
+    EventsExecutor (C++ event queue, much less overhead per message), else single-threaded."""
+    if os.environ.get('CG_MRAC_EXECUTOR', 'events') == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+class _StopFlag:
+    """Set by SIGINT/SIGTERM; the spin loop checks it between callbacks."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, _frame: object) -> None:
+        self.signum = signum
+
+
+def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Create the node with ``make_node``, spin it, shut down cleanly; return the exit code.
+
+    SIGINT and SIGTERM set a flag that ends the spin loop (within SPIN_TIMEOUT_S); the node then
+    logs its summary (``on_shutdown``) while the context is still valid, and is destroyed.
+    """
+    stop = _StopFlag()
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        executor = make_executor()
+        executor.add_node(node)
+        while stop.signum is None and getattr(node, 'exit_code', None) is None:
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        code = getattr(node, 'exit_code', None) or 0
+        drain = getattr(node, 'drain', None)
+        if drain is not None and stop.signum is None:
+            drain()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterError, InvalidParameterTypeException, InvalidParameterValueException,
+            ParameterException) as err:
+        print(f'[ERROR] bad parameter: {err}', file=sys.stderr, flush=True)
+        code = EXIT_BAD_PARAMETERS
+    finally:
+        if node is not None:
+            shutdown_hook = getattr(node, 'on_shutdown', None)
+            if shutdown_hook is not None:
+                shutdown_hook()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return code

@@ -1,0 +1,153 @@
+"""ROS parameters declared from a settings dataclass (``cg_plant.settings``) and kept current.
+
+``SettingsParameters(node, settings)`` declares one ROS parameter per field, with a
+ParameterDescriptor built from the field's ``SettingSpec`` (description + unit, range,
+read_only), validates every set request with the dataclass's own checks and applies accepted
+values to ``.settings`` (and calls ``on_change``). A bad value (NaN, inf, out of range, wrong
+type, read-only) is rejected with a reason that names the parameter and what was expected.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, Iterable
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from cg_plant.errors import ParameterError
+from cg_plant.settings import SettingSpec, setting_specs, with_changes
+
+__all__ = ['SettingsParameters', 'descriptor_for', 'parameter_type_for']
+
+OnChange = Callable[[Any, frozenset], None]
+
+
+def _default_of(f: dataclasses.Field) -> Any:
+    return f.default if f.default is not dataclasses.MISSING else f.default_factory()
+
+
+def parameter_type_for(default: Any) -> int:
+    """The ROS ParameterType of a settings field with this default value."""
+    if isinstance(default, bool):
+        return ParameterType.PARAMETER_BOOL
+    if isinstance(default, int):
+        return ParameterType.PARAMETER_INTEGER
+    if isinstance(default, float):
+        return ParameterType.PARAMETER_DOUBLE
+    if isinstance(default, str):
+        return ParameterType.PARAMETER_STRING
+    if isinstance(default, tuple):
+        return ParameterType.PARAMETER_DOUBLE_ARRAY
+    raise TypeError(f'no ROS parameter type for a setting with default {default!r}')
+
+
+def descriptor_for(name: str, spec: SettingSpec, default: Any) -> ParameterDescriptor:
+    """A ParameterDescriptor carrying the spec's description, unit, range and read-only flag."""
+    kind = parameter_type_for(default)
+    text = spec.description + (f' [{spec.unit}]' if spec.unit else '')
+    constraints = []
+    if spec.choices is not None:
+        constraints.append(f'one of {list(spec.choices)}')
+    if spec.lo is not None:
+        constraints.append(f"{'>' if spec.lo_open else '>='} {spec.lo:g}")
+    if spec.hi is not None:
+        constraints.append(f'<= {spec.hi:g}')
+    if kind in (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_DOUBLE_ARRAY):
+        constraints.append('finite')
+    desc = ParameterDescriptor(name=name, type=kind, description=text,
+                               additional_constraints=', '.join(constraints),
+                               read_only=spec.read_only)
+    if spec.lo is not None and spec.hi is not None:
+        if kind == ParameterType.PARAMETER_DOUBLE:
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)]
+        elif kind == ParameterType.PARAMETER_INTEGER:
+            desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi),
+                                               step=1)]
+    return desc
+
+
+def _to_setting(value: Any, default: Any) -> Any:
+    """A ROS parameter value in the settings field's Python type (arrays -> tuple)."""
+    if isinstance(default, tuple) and not isinstance(value, (str, bytes)):
+        try:
+            return tuple(value)
+        except TypeError:
+            return value
+    return value
+
+
+def _to_ros(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
+
+
+class SettingsParameters:
+    """The ROS parameters of one settings dataclass on one node.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    settings : dataclass instance
+        Defaults; parameter overrides (``--params-file``) replace them at declaration.
+    on_change : callable(settings, changed_names), optional
+        Called after an accepted set request, with the new settings and the names changed.
+
+    Raises
+    ------
+    ParameterError
+        If the overrides are individually valid but inconsistent together (message says why).
+    """
+
+    def __init__(self, node: Node, settings: Any, on_change: OnChange | None = None) -> None:
+        self._node = node
+        self.settings = settings
+        self._on_change = on_change
+        self._fields = {name: (f, spec) for name, (f, spec) in setting_specs(settings).items()}
+        self._declaring = True
+        # Validation first, so that defaults and overrides pass the same checks as live sets.
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
+        node.declare_parameters('', [
+            (name, _to_ros(getattr(settings, name)), descriptor_for(name, spec, _default_of(f)))
+            for name, (f, spec) in self._fields.items()])
+        values = {name: _to_setting(node.get_parameter(name).value, _default_of(f))
+                  for name, (f, _) in self._fields.items()}
+        self._declaring = False
+        try:
+            self.settings = with_changes(settings, **values)
+        except ValueError as err:
+            raise ParameterError(f'{node.get_name()}: inconsistent parameters: {err}') from err
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The parameter names this object owns."""
+        return tuple(self._fields)
+
+    def _changes(self, params: Iterable[Parameter]) -> dict[str, Any]:
+        return {p.name: _to_setting(p.value, _default_of(self._fields[p.name][0]))
+                for p in params if p.name in self._fields}
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        changes = self._changes(params)
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            with_changes(self.settings, **changes)
+        except ParameterError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        except ValueError as err:
+            # While declaring one parameter at a time, a cross-field check may fail only
+            # because later overrides are not in yet: checked once all are declared.
+            if not self._declaring:
+                return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params: list[Parameter]) -> None:
+        changes = self._changes(params)
+        if self._declaring or not changes:
+            return
+        self.settings = with_changes(self.settings, **changes)
+        if self._on_change is not None:
+            self._on_change(self.settings, frozenset(changes))

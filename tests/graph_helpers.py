@@ -1,0 +1,229 @@
+"""Helpers of the node-graph tests: start real node processes, watch the graph from the test.
+
+``NodeProcesses`` starts the nodes of ``cg_bringup.graph`` (one OS process each) with one
+parameter file and always kills what is left; ``Probe`` is an rclpy node in the test process
+(own context, own spin thread) that records the graph's topics by stamp and calls services;
+``simulate_alpha`` is the in-process loop of ``cg_bringup.simulator`` with MRAC retunes at given
+steps (the reference a live retune is checked against).
+"""
+from __future__ import annotations
+
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.srv import SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from cg_bringup.graph import NODES, graph_nodes, node_command, write_params
+from cg_bringup.reference import reference_value
+from cg_bringup.scenario import Scenario
+from cg_mrac.laws import make_law
+from cg_plant.interfaces import FIELDS
+
+__all__ = ['PROBE_NAME', 'NodeProcesses', 'Probe', 'simulate_alpha', 'wait_until']
+
+PROBE_NAME = 'probe'
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
+    """Poll ``predicate`` every 20 ms; AssertionError naming ``what`` after ``timeout_s``."""
+    end = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > end:
+            raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
+        time.sleep(0.02)
+
+
+class NodeProcesses:
+    """The graph's node processes for one parameter mapping (context manager: kills on exit)."""
+
+    def __init__(self, params: Mapping[str, Any], workdir: Path) -> None:
+        self.params = params
+        self.workdir = Path(workdir)
+        self.params_file = write_params(params, self.workdir / 'params.yaml')
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._restarts: dict[str, int] = {}
+
+    def log_path(self, name: str) -> Path:
+        """Where node ``name``'s stderr goes (restarts get their own file)."""
+        n = self._restarts.get(name, 0)
+        return self.workdir / (f'{name}.log' if n == 0 else f'{name}.{n}.log')
+
+    def start(self, name: str) -> subprocess.Popen:
+        """Start (or restart) node ``name``."""
+        spec = {s.name: s for s in NODES}[name]
+        if name in self.procs:
+            self._restarts[name] = self._restarts.get(name, 0) + 1
+        out = open(self.log_path(name), 'w', encoding='utf-8')
+        proc = subprocess.Popen(node_command(spec, self.params_file), stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        out.close()
+        self.procs[name] = proc
+        return proc
+
+    def start_all(self, skip: tuple[str, ...] = ()) -> None:
+        """Start every node of the graph (minus ``skip``)."""
+        for spec in graph_nodes(self.params):
+            if spec.name not in skip:
+                self.start(spec.name)
+
+    def log(self, name: str) -> str:
+        """Text of node ``name``'s current log."""
+        return self.log_path(name).read_text(encoding='utf-8', errors='replace')
+
+    def signal(self, name: str, signum: int) -> None:
+        """Send ``signum`` to node ``name``."""
+        self.procs[name].send_signal(signum)
+
+    def kill_all(self) -> None:
+        """SIGKILL whatever still runs."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+
+    def __enter__(self) -> 'NodeProcesses':
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        end = time.monotonic() + 3.0
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        self.kill_all()
+
+
+def _qos(depth: int = 100000) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class Probe:
+    """An rclpy node in the test process recording topics by stamp (spins in a thread).
+
+    ``samples[topic]`` is a list of (t_ns, values tuple) in arrival order; ``statuses`` a list of
+    (wall time, DiagnosticStatus). Name it in the plant's ``wait_for`` so that step 0 waits for it.
+    """
+
+    def __init__(self, topics: tuple[str, ...] = tuple(FIELDS)) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(PROBE_NAME, context=self.context)
+        self.samples: dict[str, list[tuple[int, tuple[float, ...]]]] = {t: [] for t in topics}
+        self.statuses: list[tuple[float, Any]] = []
+        self._lock = threading.Lock()
+        for topic in topics:
+            self.node.create_subscription(JointState, topic,
+                                          lambda msg, t=topic: self._on_sample(t, msg), _qos())
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self.node)
+        self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop and self.context.ok():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _on_sample(self, topic: str, msg: JointState) -> None:
+        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        with self._lock:
+            self.samples[topic].append((t_ns, tuple(msg.position)))
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        with self._lock:
+            self.statuses.extend((time.monotonic(), s) for s in msg.status)
+
+    def last_stamp(self, topic: str) -> int:
+        """Stamp (ns) of the newest sample on ``topic`` (-1 if none)."""
+        with self._lock:
+            return self.samples[topic][-1][0] if self.samples[topic] else -1
+
+    def column(self, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps ns, values) of ``field`` on ``topic``, sorted by stamp."""
+        idx = FIELDS[topic].index(field)
+        with self._lock:
+            data = sorted(self.samples[topic])
+        return (np.array([t for t, _ in data], dtype=np.int64),
+                np.array([v[idx] for _, v in data], dtype=float))
+
+    def find_status(self, name: str, text: str, after: float = 0.0):
+        """The first DiagnosticStatus ``name`` whose message contains ``text`` (or None)."""
+        with self._lock:
+            for wall, status in self.statuses:
+                if wall >= after and status.name == name and text in status.message:
+                    return status
+        return None
+
+    def set_parameters(self, node: str, params: list[Parameter], timeout_s: float = 20.0):
+        """Call ``/<node>/set_parameters`` (the real service); return the SetParametersResults."""
+        client = self.node.create_client(SetParameters, f'/{node}/set_parameters')
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise AssertionError(f'/{node}/set_parameters not available')
+            future = client.call_async(SetParameters.Request(
+                parameters=[p.to_parameter_msg() for p in params]))
+            wait_until(future.done, timeout_s, f'/{node}/set_parameters response')
+            return future.result().results
+        finally:
+            self.node.destroy_client(client)
+
+    def call(self, srv_type: type, name: str, request: Any, timeout_s: float = 20.0) -> Any:
+        """Call service ``name`` and return its response."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise AssertionError(f'{name} not available')
+            future = client.call_async(request)
+            wait_until(future.done, timeout_s, f'{name} response')
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def close(self) -> None:
+        """Stop spinning and shut the probe's context down."""
+        self._stop = True
+        self._thread.join(timeout=5.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def simulate_alpha(scenario: Scenario,
+                   mrac_changes: Mapping[int, Mapping[str, Any]] | None = None) -> np.ndarray:
+    """True alpha_k of ``scenario`` as in ``cg_bringup.simulator.simulate``, with
+    ``law.update_settings(**mrac_changes[k])`` applied just before step k (a live retune)."""
+    plant = scenario.plant.make_plant()
+    baseline = scenario.baseline.make_controller()
+    law = make_law(scenario.law, scenario.mrac) if scenario.mrac_enabled else None
+    dt_s, dt_ns = scenario.plant.dt_s, scenario.plant.dt_ns
+    alpha = np.zeros(scenario.n_steps)
+    for k in range(scenario.n_steps):
+        if law is not None and mrac_changes and k in mrac_changes:
+            law.update_settings(**mrac_changes[k])
+        alpha[k] = plant.x[0]
+        y = plant.measure()
+        r = reference_value(scenario.reference, k * dt_ns)
+        u = baseline.step(y, r, dt_s).u_bl
+        if law is not None:
+            u += law.step(y, r, dt_s).u_ad
+        plant.step(u)
+    return alpha
+

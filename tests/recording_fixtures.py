@@ -1,0 +1,169 @@
+"""Helpers of the recording tests: a synthetic publisher process, recorder start/stop, values.
+
+``python tests/recording_fixtures.py N RATE [--hold]`` publishes N samples at RATE samples/s on
+every graph topic (as the lock-step graph does: /clock, then one stamped JointState per topic,
+all stamped t_k = k ms, with the graph's QoS: reliable, transient local, depth 1000) plus one
+/diagnostics message per 100 samples, after waiting until the recorder subscribed to each topic.
+Values are a known function of (topic, k, field index) so a test can check every decoded
+message. With --hold it then sleeps until killed.
+
+``graph_bag`` runs a short scenario through the real node graph with the recorder, once per test
+session, for the analysis and replay tests.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DT_NS = 1_000_000
+DIAG_EVERY = 100
+
+
+def expected_value(topic: str, k: int, i: int) -> float:
+    """The i-th position published on ``topic`` at sample k."""
+    return math.sin(0.001 * k + 0.7 * i) + len(topic) + 1e-3 * i
+
+
+def ros_executable(pkg: str, exe: str) -> str:
+    """Path of an installed console script of the workspace."""
+    return str(ROOT / 'ros2_ws' / 'install' / pkg / 'lib' / pkg / exe)
+
+
+def start_recorder(bag_dir: Path, *ros_args: str, topics: list[str] | None = None,
+                   log=None) -> subprocess.Popen:
+    """Start the recorder executable with ``output_dir`` (and ``topics``)."""
+    args = [ros_executable('cg_bringup', 'recorder'), '--ros-args', '-p',
+            f'output_dir:={bag_dir}']
+    if topics:
+        args += ['-p', 'topics:=[' + ','.join(f"'{t}'" for t in topics) + ']']
+    args += list(ros_args)
+    return subprocess.Popen(args, stdout=log or subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def wait_ready(timeout_s: float = 30.0) -> None:
+    """Wait for the recorder's 'ready' DiagnosticStatus on /diagnostics (own rclpy context)."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    rclpy.init()
+    node = rclpy.create_node('wait_recorder_ready')
+    seen = {'ready': False}
+
+    def on_diag(msg) -> None:
+        for st in msg.status:
+            if st.name == 'recorder' and st.message == 'ready':
+                seen['ready'] = True
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    end = time.monotonic() + timeout_s
+    try:
+        while not seen['ready'] and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+    if not seen['ready']:
+        raise TimeoutError('recorder did not report ready on /diagnostics')
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 30.0) -> str:
+    """Send ``sig`` to ``proc`` and return its output."""
+    proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=timeout_s)
+    return out or ''
+
+
+def run_publisher(n: int, rate_hz: float = 1000.0, *, hold: bool = False) -> subprocess.Popen:
+    """Start this file as the publisher process (``rate_hz`` samples per second)."""
+    args = [sys.executable, __file__, str(n), str(rate_hz)] + (['--hold'] if hold else [])
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ))
+
+
+def _publish(n: int, rate_hz: float, hold: bool) -> None:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from cg_plant.interfaces import FIELDS
+
+    rclpy.init()
+    node = rclpy.create_node('synthetic_graph')
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pubs = {t: node.create_publisher(JointState, t, qos) for t in FIELDS}
+    clock = node.create_publisher(Clock, '/clock', qos)
+    diag = node.create_publisher(DiagnosticArray, '/diagnostics', 100)
+    everyone = list(pubs.values()) + [clock, diag]
+    end = time.monotonic() + 30.0
+    while any(p.get_subscription_count() == 0 for p in everyone) and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)  # let reliable matching settle in both directions
+    msgs = {t: JointState(name=list(f)) for t, f in FIELDS.items()}
+    t0 = time.monotonic()
+    for k in range(n):
+        delay = t0 + k / rate_hz - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        t_ns = k * DT_NS
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = sec, nsec
+        clock.publish(c)
+        for topic, pub in pubs.items():
+            m = msgs[topic]
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+            m.position = [expected_value(topic, k, i) for i in range(len(FIELDS[topic]))]
+            pub.publish(m)
+        if k % DIAG_EVERY == 0:
+            d = DiagnosticArray(status=[DiagnosticStatus(name='synthetic', message=str(k))])
+            d.header.stamp.sec, d.header.stamp.nanosec = sec, nsec
+            diag.publish(d)
+    rate = n * (len(pubs) + 1) / max(time.monotonic() - t0, 1e-9)
+    print(f'published {n} samples, {rate:.0f} msg/s', flush=True)
+    time.sleep(1.0)  # keep the writers alive until the last samples are acknowledged
+    while hold:
+        time.sleep(1.0)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    _publish(int(sys.argv[1]), float(sys.argv[2]), '--hold' in sys.argv[3:])
+
+
+_GRAPH_BAGS: dict[str, tuple] = {}
+
+
+def graph_bag(base_dir: Path, *, mrac: bool = True):
+    """Run ``graph_scenario()`` through the node graph with the recorder, once per session.
+
+    Returns (bag directory, scenario, log directory, exit code).
+    """
+    key = f'{base_dir}:{mrac}'
+    if key not in _GRAPH_BAGS:
+        from cg_bringup.graph import run_graph
+
+        sc = graph_scenario(mrac)
+        name = 'adaptive' if mrac else 'baseline'
+        bag, logs = base_dir / f'graph_{name}', base_dir / f'graph_{name}_logs'
+        code = run_graph(sc, record=bag, log_dir=logs, timeout_s=120.0)
+        _GRAPH_BAGS[key] = (bag, sc, logs, code)
+    return _GRAPH_BAGS[key]
+
+
+def graph_scenario(mrac: bool = True):
+    """fig3_aft at 1 ms for 3 s with a 2 s square-wave period (3000 samples, 3 command edges)."""
+    from cg_bringup.scenario import get_scenario
+
+    sc = get_scenario('fig3_aft').replace(duration_s=3.0, reference={'period_s': 2.0})
+    return sc if mrac else sc.replace(mrac_enabled=False)

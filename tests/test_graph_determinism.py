@@ -1,0 +1,33 @@
+"""The node graph (5 processes over DDS, lock-step) gives the in-process simulator's trajectory."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cg_bringup.graph import run_graph
+from cg_bringup.scenario import SCENARIOS
+from cg_bringup.simulator import simulate
+from graph_helpers import PROBE_NAME, Probe
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+
+def test_graph_matches_simulate_over_60_s(tmp_path):
+    # Aft c.g. with the paper's square wave: the MRAC adapts, so every node's state matters.
+    scenario = SCENARIOS['fig3_aft'].replace(duration_s=60.0)
+    probe = Probe(('/plant/applied', '/mrac/output'))
+    try:
+        code = run_graph(scenario, log_dir=tmp_path, sets=[f'plant.wait_for={PROBE_NAME}'])
+        t_ns, alpha = probe.column('/plant/applied', 'alpha_true')
+        _, k_r = probe.column('/mrac/output', 'K_r')
+    finally:
+        probe.close()
+    assert code == 0, (tmp_path / 'plant.log').read_text()
+    n, dt_ns = scenario.n_steps, scenario.plant.dt_ns
+    assert len(t_ns) == n == 60000
+    np.testing.assert_array_equal(t_ns, np.arange(n, dtype=np.int64) * dt_ns)
+    sim = simulate(scenario)
+    assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
+    # The adaptation really ran (a graph without the MRAC would not match anyway).
+    assert np.max(np.abs(k_r)) > 1e-3
+    np.testing.assert_allclose(k_r, sim.K_r, rtol=0, atol=1e-9)

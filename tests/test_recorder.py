@@ -1,0 +1,151 @@
+"""The recorder node against a synthetic graph publisher in another process, over DDS."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+from mcap.reader import make_reader
+from mcap_ros2.reader import read_ros2_messages
+import numpy as np
+import pytest
+from recording_fixtures import (DIAG_EVERY, DT_NS, expected_value, ros_executable,
+                                run_publisher, start_recorder, stop, wait_ready)
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+import yaml
+
+from cg_bringup.bag_reader import read_bag
+from cg_bringup.msg_definition import message_definition
+from cg_plant.interfaces import FIELDS
+
+pytestmark = pytest.mark.graph
+
+N = 2000          # samples per topic
+RATE_HZ = 1000.0  # samples / s: 7 messages each, well above the lock-step graph's rate
+
+
+def _publish(n: int, **kw) -> str:
+    pub = run_publisher(n, RATE_HZ, **kw)
+    out, _ = pub.communicate(timeout=120)
+    assert pub.returncode == 0, out
+    return out
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    bag = tmp_path_factory.mktemp('recorder') / 'bag'
+    rec = start_recorder(bag)
+    try:
+        wait_ready()
+        _publish(N)
+    finally:
+        log = stop(rec, signal.SIGTERM)  # SIGTERM finalizes like SIGINT
+    assert rec.returncode == 0, log
+    return bag, log
+
+
+def test_every_published_message_is_recorded(recorded):
+    bag, log = recorded
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    for topic in FIELDS:
+        assert counts[topic] == N, (topic, counts, log)
+    assert counts['/clock'] == N
+    # the synthetic /diagnostics plus the recorder's own status messages
+    assert counts['/diagnostics'] >= N // DIAG_EVERY
+    assert 'bag closed' in log
+
+
+def test_rosbags_decodes_the_published_values(recorded):
+    bag, _ = recorded
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    got = {t: set() for t in FIELDS}
+    with AnyReader([bag], default_typestore=ts) as reader:
+        conns = [c for c in reader.connections if c.topic in FIELDS]
+        for conn, _, raw in reader.messages(conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            k = (msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec) // DT_NS
+            assert list(msg.name) == list(FIELDS[conn.topic])
+            np.testing.assert_array_equal(msg.position, [expected_value(conn.topic, k, i)
+                                                         for i in range(len(msg.name))])
+            got[conn.topic].add(k)
+        for conn in reader.connections:
+            assert conn.digest.startswith('RIHS01_')
+    assert all(ks == set(range(N)) for ks in got.values())
+
+
+def test_mcap_ros2_decodes_and_publish_time_is_the_stamp(recorded):
+    bag, _ = recorded
+    n = 0
+    for m in read_ros2_messages(str(next(bag.glob('*.mcap')))):
+        if m.channel.topic in FIELDS:
+            stamp = m.ros_msg.header.stamp.sec * 10 ** 9 + m.ros_msg.header.stamp.nanosec
+            assert m.publish_time_ns == stamp
+            k = stamp // DT_NS
+            assert list(m.ros_msg.position) == [expected_value(m.channel.topic, k, i)
+                                                for i in range(len(m.ros_msg.name))]
+            n += 1
+        elif m.channel.topic == '/clock':
+            assert m.publish_time_ns == m.ros_msg.clock.sec * 10 ** 9 + m.ros_msg.clock.nanosec
+    assert n == N * len(FIELDS)
+
+
+def test_schemas_and_channels_are_rosbag2s(recorded):
+    bag, _ = recorded
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+    for schema in summary.schemas.values():
+        assert (schema.encoding, schema.data.decode()) == message_definition(schema.name)
+    for ch in summary.channels.values():
+        assert set(ch.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
+        if ch.topic in FIELDS:
+            # what DDS discovery reports of the publisher (history and depth are not sent,
+            # so rosbag2 too records 'unknown' and 0 for them)
+            offer = yaml.safe_load(ch.metadata['offered_qos_profiles'])[0]
+            assert (offer['reliability'], offer['durability']) == ('reliable', 'transient_local')
+    log_times = [m.log_time for _, _, m in make_reader(
+        open(next(bag.glob('*.mcap')), 'rb')).iter_messages(topics=['/plant/state'])]
+    assert log_times == sorted(log_times) and log_times[0] > 10 ** 18  # wall clock, ns
+
+
+def test_sigkill_leaves_a_readable_bag_and_the_analysis_says_so(tmp_path):
+    bag = tmp_path / 'killed'
+    rec = start_recorder(bag, '-p', 'flush_period_s:=0.5')
+    try:
+        wait_ready()
+        _publish(1000)
+        time.sleep(2.0)  # > flush period: the chunks are on disk
+    finally:
+        rec.kill()
+        rec.communicate(timeout=30)
+    assert not (bag / 'metadata.yaml').exists()
+    run = read_bag(bag)
+    assert not run.info.closed_cleanly
+    assert any('not closed cleanly' in n for n in run.info.notices)
+    assert run.info.counts['/plant/state'] == 1000
+    out = subprocess.run([ros_executable('cg_bringup', 'analyse'), str(bag), '--no-fig2',
+                          '--out', str(tmp_path / 'analysis')], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert 'not closed cleanly' in out.stderr
+    assert 'not closed cleanly' in (tmp_path / 'analysis' / 'metrics.md').read_text()
+
+
+def test_missing_output_dir_is_a_clear_error():
+    out = subprocess.run([ros_executable('cg_bringup', 'recorder')], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 2
+    assert 'output_dir is required' in out.stderr
+
+
+def test_recorder_runs_as_a_module_too():
+    out = subprocess.run([sys.executable, '-m', 'cg_bringup.recorder_node', '--ros-args', '-p',
+                          'compression:=brotli', '-p', 'output_dir:=/nonexistent/x/y'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert 'unknown compression' in out.stderr

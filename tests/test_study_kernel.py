@@ -1,0 +1,142 @@
+"""The batched study kernel against one-at-a-time simulation (the nodes' step functions)."""
+import numpy as np
+import pytest
+
+from cg_bringup.scenario import get_scenario
+from cg_bringup.simulator import simulate
+from cg_bringup.study_kernel import reference_values, run_batch, schedule_positions
+from cg_bringup.reference import ReferenceSettings, reference_value
+from cg_plant.plant_settings import PlantSettings
+
+NOISE = {'noise_alpha_rad': 5e-4, 'noise_q_rad_s': 2e-3}
+BASE = get_scenario('fig3_aft').replace(duration_s=2.5, reference={'period_s': 1.0})
+
+#: One scenario per law and option, with noise, c.g. motion, elevator limit and MRAC off.
+MIXED = [
+    BASE,
+    BASE.replace(plant=dict(NOISE, seed=3), mrac={'epsilon': 0.0}),
+    BASE.replace(law='normalised', mrac={'gamma_n': 5.0, 'epsilon_n': 0.05}),
+    BASE.replace(law='alpha_only', mrac={'modification': 'sigma', 'sigma': 0.5,
+                                         'epsilon': 0.001}),
+    BASE.replace(law='integral', mrac={'modification': 'e', 'sigma': 0.5, 'epsilon': 0.001,
+                                       'ki_max': 0.01, 'gamma_i': 1e4}),
+    BASE.replace(law='normalised_integral', plant={'cg_schedule': 'linear', 'cg_t_end_s': 2.0},
+                 mrac={'epsilon_n': 0.01, 'gamma_n': 50.0, 'kz_max': 0.05}),
+    BASE.replace(law='normalised_alpha', plant={'cg_schedule': 'step', 'cg_t_start_s': 1.0,
+                                                'u_limit_rad': 0.02},
+                 mrac={'modification': 'e', 'sigma': 2.0, 'epsilon_n': 0.0}),
+    BASE.replace(mrac_enabled=False),
+    BASE.replace(law='normalised', plant=dict(NOISE, seed=5),
+                 mrac={'gamma_n': 5.0, 'epsilon_n': 0.05, 'e_filter_tau_s': 0.05}),
+    BASE.replace(reference={'profile': 'doublet', 'period_s': 1.5}, baseline={'k_i': 2.0},
+                 mrac={'gamma_z': 3000., 'gamma_r': 3000., 'kz_max': 0.1, 'kr_max': 0.02,
+                       'epsilon': 0.0, 'e_filter_tau_s': 0.02}),
+]
+FIELDS = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'e_norm', 'in_deadzone',
+          'projecting', 'K_r')
+
+
+@pytest.fixture(scope='module')
+def mixed_batch():
+    return run_batch(MIXED, record=True, window_s=0.5, chunk_steps=700)
+
+
+@pytest.fixture(scope='module')
+def single_runs():
+    return [simulate(sc) for sc in MIXED]
+
+
+def test_batched_equals_one_at_a_time_to_1e_12(mixed_batch, single_runs):
+    h = mixed_batch.history
+    for i, (sc, res) in enumerate(zip(MIXED, single_runs)):
+        for name in FIELDS:
+            np.testing.assert_allclose(h[name][i], getattr(res, name), rtol=0, atol=1e-12,
+                                       err_msg=f'scenario {i} ({sc.law}), {name}')
+        np.testing.assert_allclose(h['K_z0'][i], res.K_z[:, 0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(h['K_z1'][i], res.K_z[:, 1], rtol=0, atol=1e-12)
+    # the comparison is not vacuous: the laws adapted, projected and sat in the dead zone
+    assert all(np.any(res.K_z != 0) for res in single_runs[:7])
+    assert any(res.projecting.any() for res in single_runs)
+    assert any(0 < res.in_deadzone.mean() < 1 for res in single_runs)
+
+
+def test_integral_gain_history_matches_the_law(mixed_batch):
+    from cg_mrac.laws import make_law
+    sc = MIXED[4]
+    plant, ctrl, law = sc.plant.make_plant(), sc.baseline.make_controller(), make_law(sc.law,
+                                                                                       sc.mrac)
+    K_i = []
+    for k in range(sc.n_steps):
+        y = plant.measure()
+        from cg_bringup.reference import reference_value as rv
+        r = rv(sc.reference, k * sc.plant.dt_ns)
+        out = law.step(y, r, sc.plant.dt_s)
+        K_i.append(out.K_i)
+        plant.step(ctrl.step(y, r, sc.plant.dt_s).u_bl + out.u_ad)
+    np.testing.assert_allclose(mixed_batch.history['K_i'][4], K_i, rtol=0, atol=1e-12)
+    assert np.max(np.abs(K_i)) > 1e-4
+
+
+def test_window_statistics_are_the_histories_summed(mixed_batch):
+    res = mixed_batch
+    a = res.history['alpha']
+    n, win = res.n_steps, res.window_steps
+    assert res.sq_nominal.shape == (len(MIXED), -(-n // win))
+    # no nominal / baseline index given: those sums are NaN, |e|^2 sums are real
+    assert np.isnan(res.sq_nominal).all() and np.isnan(res.sq_baseline).all()
+    e2 = res.history['e_norm'] ** 2
+    for w in range(res.sq_e.shape[1]):
+        sl = slice(w * win, min(n, (w + 1) * win))
+        np.testing.assert_allclose(res.sq_e[:, w], e2[:, sl].sum(axis=1), rtol=1e-12)
+        np.testing.assert_allclose(res.K_z[:, w, 0], res.history['K_z0'][:, sl.stop]
+                                   if sl.stop < n else res.K_z[:, w, 0], rtol=1e-12)
+    np.testing.assert_allclose(res.max_alpha, np.abs(a).max(axis=1), rtol=0)
+
+
+def test_nominal_and_baseline_differences(single_runs):
+    scs = [BASE.replace(mrac_enabled=False, plant={'cg_s_start': 0.0}),  # nominal
+           BASE.replace(mrac_enabled=False), BASE]
+    res = run_batch(scs, window_s=0.5, nominal_index=[0, 0, 0], baseline_index=[-1, -1, 1])
+    nominal = simulate(scs[0])
+    for i, run in ((1, simulate(scs[1])), (2, single_runs[0])):
+        d = run.alpha - nominal.alpha
+        rms = np.sqrt([np.mean(d[k:k + 500] ** 2) for k in range(0, len(d), 500)])
+        np.testing.assert_allclose(res.window_rms('nominal')[i], rms, rtol=1e-9)
+    assert np.all(res.window_rms('nominal')[0] == 0.0)
+    assert np.isnan(res.sq_baseline[:2]).all() and np.all(res.sq_baseline[2] > 0)
+
+
+def test_unstable_runs_are_frozen_not_overflowing():
+    wild = BASE.replace(duration_s=6.0, reference={'amplitude_rad': 0.2},
+                        mrac={'gamma_z': 1e6, 'gamma_r': 1e6, 'epsilon': 0.0, 'kz_max': 100.0,
+                              'kr_max': 100.0})
+    with np.errstate(all='raise'):
+        res = run_batch([BASE.replace(duration_s=6.0), wild], window_s=1.0, chunk_steps=500)
+    assert np.isnan(res.t_frozen_s[0]) and np.isfinite(res.t_frozen_s[1])
+    assert res.max_alpha[1] == np.inf and np.isfinite(res.max_alpha[0])
+
+
+def test_vectorised_reference_and_schedule_match_the_scalar_ones():
+    k = np.arange(0, 40000, 7)
+    for ref in (ReferenceSettings(profile='square', amplitude_rad=-0.03, period_s=3.3,
+                                  t_start_s=1.1),
+                ReferenceSettings(profile='doublet', period_s=2.0, t_start_s=0.5),
+                ReferenceSettings(profile='step', t_start_s=0.25),
+                ReferenceSettings(profile='sequence', sequence=(1.5, -0.1))):
+        vec = reference_values(ref, k, 1_000_000)
+        assert vec.tolist() == [reference_value(ref, kk * 1_000_000) for kk in k]
+    for ps in (PlantSettings(cg_schedule='linear', cg_s_start=0.2, cg_s_end=0.9,
+                             cg_t_start_s=3.0, cg_t_end_s=31.0),
+               PlantSettings(cg_schedule='step', cg_t_start_s=10.0),
+               PlantSettings(cg_s_start=0.4)):
+        sch = ps.schedule()
+        assert schedule_positions(ps, k).tolist() == [sch.position(kk * ps.dt_s) for kk in k]
+
+
+def test_batch_rejects_mixed_lengths_and_bad_indices():
+    with pytest.raises(ValueError, match='the batch needs dt_s=0.001, n_steps=2500'):
+        run_batch([BASE, BASE.replace(duration_s=3.0)])
+    with pytest.raises(ValueError, match='nominal_index must hold 1 indices'):
+        run_batch([BASE], nominal_index=[3])
+    with pytest.raises(ValueError, match='at least one scenario'):
+        run_batch([])
