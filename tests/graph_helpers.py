@@ -20,7 +20,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -122,18 +122,21 @@ class Probe:
     (wall time, DiagnosticStatus). Name it in the plant's ``wait_for`` so that step 0 waits for it.
     """
 
-    def __init__(self, topics: tuple[str, ...] = tuple(FIELDS)) -> None:
+    def __init__(self, topics: tuple[str, ...] = tuple(FIELDS), *, name: str = PROBE_NAME,
+                 setup: Callable[[Any], None] | None = None) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(PROBE_NAME, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        if setup is not None:
+            setup(self.node)  # extra publishers/subscriptions, before spinning starts
         self.samples: dict[str, list[tuple[int, tuple[float, ...]]]] = {t: [] for t in topics}
         self.statuses: list[tuple[float, Any]] = []
         self._lock = threading.Lock()
-        for topic in topics:
-            self.node.create_subscription(JointState, topic,
-                                          lambda msg, t=topic: self._on_sample(t, msg), _qos())
+        self._subs = {topic: self.node.create_subscription(
+            JointState, topic, lambda msg, t=topic: self._on_sample(t, msg), _qos())
+            for topic in topics}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
-        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor = EventsExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._stop = False
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -151,6 +154,13 @@ class Probe:
     def _on_diag(self, msg: DiagnosticArray) -> None:
         with self._lock:
             self.statuses.extend((time.monotonic(), s) for s in msg.status)
+
+    def wait_matched(self, topics: tuple[str, ...], timeout_s: float = 120.0) -> None:
+        """Wait until each of ``topics`` has a matched publisher (start the plant after this,
+        so that no early sample of an already running node is missed)."""
+        for topic in topics:
+            wait_until(lambda t=topic: self._subs[t].get_publisher_count() > 0, timeout_s,
+                       f'a publisher of {topic} matched to the probe')
 
     def last_stamp(self, topic: str) -> int:
         """Stamp (ns) of the newest sample on ``topic`` (-1 if none)."""

@@ -162,8 +162,9 @@ def graph_bag(base_dir: Path, *, mrac: bool = True):
 
 
 def graph_scenario(mrac: bool = True):
-    """fig3_aft at 1 ms for 3 s with a 2 s square-wave period (3000 samples, 3 command edges)."""
+    """fig3_aft at 10 ms for 6 s with a 2 s square-wave period (600 samples, 6 command steps)."""
     from cg_bringup.scenario import get_scenario
 
-    sc = get_scenario('fig3_aft').replace(duration_s=3.0, reference={'period_s': 2.0})
+    sc = get_scenario('fig3_aft').replace(duration_s=6.0, plant={'dt_s': 0.01},
+                                          reference={'period_s': 2.0})
     return sc if mrac else sc.replace(mrac_enabled=False)

@@ -258,3 +258,40 @@ def test_entrypoint_sources_ros_and_the_workspace() -> None:
     assert 'source /cg_mrac/ros2_ws/install/setup.bash' in text
     assert text.rstrip().endswith('exec "$@"')
     assert (DOCKER / 'entrypoint.sh').stat().st_mode & 0o111
+
+
+def test_launch_files_import_only_what_apt_provides() -> None:
+    # `ros2 launch` runs under the system python3 (/opt/ros/jazzy/bin/ros2), which does not see
+    # the venv: a launch file may import the workspace's modules, but not through them a
+    # pip-only package (control, mcap, rosbags, ...).
+    from importlib import metadata
+
+    pip_names = {ros_pip_requirements.requirement_name(line)
+                 for line in ros_pip_requirements.pip_lines(
+                     (ROOT / 'requirements.txt').read_text())}
+    pip_modules = {module for module, dists in metadata.packages_distributions().items()
+                   if any(ros_pip_requirements.requirement_name(d) in pip_names for d in dists)}
+    assert {'control', 'rosbags'} <= pip_modules, sorted(pip_modules)
+    launch_files = sorted(SRC.glob('*/launch/*.launch.py'))
+    assert launch_files, 'no launch file'
+    for launch_file in launch_files:
+        imported = set()
+        for node in ast.walk(ast.parse(launch_file.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                imported |= {f'{node.module}.{a.name}' if node.module.startswith('cg_')
+                             else node.module for a in node.names}
+            elif isinstance(node, ast.Import):
+                imported |= {a.name for a in node.names}
+        ours = sorted(m for m in imported if m.startswith('cg_'))
+        code = ('import importlib, json, sys\n'
+                f'for name in {ours!r}:\n'
+                '    try:\n'
+                '        importlib.import_module(name)\n'
+                '    except ModuleNotFoundError:\n'
+                "        importlib.import_module(name.rsplit('.', 1)[0])\n"
+                'print(json.dumps(sorted({m.split(".")[0] for m in sys.modules})))\n')
+        result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                                timeout=60)
+        assert result.returncode == 0, result.stderr
+        loaded = set(yaml.safe_load(result.stdout))
+        assert not loaded & pip_modules, (launch_file.name, sorted(loaded & pip_modules))

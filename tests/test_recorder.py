@@ -16,6 +16,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 import yaml
 
+from cg_bringup.analyse import main as analyse_main
 from cg_bringup.bag_reader import read_bag
 from cg_bringup.msg_definition import message_definition
 from cg_plant.interfaces import FIELDS
@@ -113,7 +114,7 @@ def test_schemas_and_channels_are_rosbag2s(recorded):
     assert log_times == sorted(log_times) and log_times[0] > 10 ** 18  # wall clock, ns
 
 
-def test_sigkill_leaves_a_readable_bag_and_the_analysis_says_so(tmp_path):
+def test_sigkill_leaves_a_readable_bag_and_the_analysis_says_so(tmp_path, capsys):
     bag = tmp_path / 'killed'
     rec = start_recorder(bag, '-p', 'flush_period_s:=0.5')
     try:
@@ -128,11 +129,8 @@ def test_sigkill_leaves_a_readable_bag_and_the_analysis_says_so(tmp_path):
     assert not run.info.closed_cleanly
     assert any('not closed cleanly' in n for n in run.info.notices)
     assert run.info.counts['/plant/state'] == 1000
-    out = subprocess.run([ros_executable('cg_bringup', 'analyse'), str(bag), '--no-fig2',
-                          '--out', str(tmp_path / 'analysis')], capture_output=True,
-                         text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert 'not closed cleanly' in out.stderr
+    assert analyse_main([str(bag), '--no-fig2', '--out', str(tmp_path / 'analysis')]) == 0
+    assert 'not closed cleanly' in capsys.readouterr().err
     assert 'not closed cleanly' in (tmp_path / 'analysis' / 'metrics.md').read_text()
 
 

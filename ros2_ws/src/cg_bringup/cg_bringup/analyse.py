@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
         for notice in run.notices:
             print(f'analyse: notice: {notice}', file=sys.stderr)
     result = analyse(runs, args.out, fig2=not args.no_fig2)
-    print(metrics_table(result.metrics))
+    print(metrics_table(result.metrics, steps=False))
     for name, path in result.files.items():
         print(f'wrote {path}')
     return 0

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from cg_bringup.analyse import analyse, load_runs
 from cg_bringup.graph import run_graph
-from cg_bringup.run_metrics import as_json, RunMetrics
+from cg_bringup.run_metrics import as_json, metrics_table, RunMetrics
 from cg_bringup.scenario import get_scenario, Scenario
 from cg_bringup.simulator import simulate
 import numpy as np
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(as_json(metrics, {'summary': summary}), indent=2) + '\n')
         print(f'metrics written to {args.json}')
-    print((run_dir / 'metrics.md').read_text())
+    print(metrics_table(metrics, steps=False))
     dev = summary['max_abs_bag_minus_simulation']
     print(f"error reduction RMS(alpha - nominal), last period: "
           f"{summary['error_reduction_last_period']:.2f}x (paper: >= 5)")

@@ -237,14 +237,14 @@ def _cell(m: RunMetrics, attr: Any, fmt: str) -> str:
     return fmt.format(value)
 
 
-def metrics_table(runs: list[RunMetrics]) -> str:
+def metrics_table(runs: list[RunMetrics], *, steps: bool = True) -> str:
     """Markdown table: one row per metric, one column per run; then the per-step tables."""
     head = '| metric | unit | ' + ' | '.join(m.name for m in runs) + ' |'
     lines = [head, '|---|---|' + '---:|' * len(runs)]
     for label, attr, fmt, unit in _ROWS:
         lines.append(f'| {label} | {unit} | ' + ' | '.join(_cell(m, attr, fmt) for m in runs)
                      + ' |')
-    for m in runs:
+    for m in runs if steps else ():
         if not m.steps:
             continue
         lines += ['', f'Steps of {m.name}:', '',

@@ -290,9 +290,13 @@ class PlantNode(Node):
         return values
 
     def _report(self, level: bytes, message: str) -> None:
-        log = {DiagnosticStatus.OK: self.get_logger().info,
-               DiagnosticStatus.WARN: self.get_logger().warn}.get(level, self.get_logger().error)
-        log(message)
+        # One call site per severity: rclpy refuses to change the severity of a call site.
+        if level == DiagnosticStatus.OK:
+            self.get_logger().info(message)
+        elif level == DiagnosticStatus.WARN:
+            self.get_logger().warn(message)
+        else:
+            self.get_logger().error(message)
         self._pub_diag.publish(diagnostic_array(self.t_ns, 'plant', level, message,
                                                 self._values(), hardware_id='plant'))
 

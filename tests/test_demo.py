@@ -1,0 +1,35 @@
+"""The main job end to end: two graph runs recorded, analysed, written to a run folder."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cg_bringup.demo import main as demo_main
+
+pytestmark = pytest.mark.graph
+
+PNG = b'\x89PNG\r\n\x1a\n'
+
+
+def test_demo_writes_the_run_folder(tmp_path, capsys):
+    code = demo_main(['--duration-s', '4', '--dt-s', '0.01', '--out', str(tmp_path / 'runs'),
+                      '--json', str(tmp_path / 'metrics.json')])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    (run_dir,) = (tmp_path / 'runs').iterdir()
+    assert f'results in {run_dir}/' in out
+    for name in ('figure2.png', 'figure3.png', 'comparison.png'):
+        data = (run_dir / name).read_bytes()
+        assert data.startswith(PNG) and len(data) > 20_000, name
+    for bag in ('adaptive', 'baseline'):
+        assert (run_dir / 'bags' / bag / 'metadata.yaml').is_file()
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    # the lock-step graph is deterministic: the bags hold what the simulator computes
+    assert all(v <= 1e-9 for v in summary['max_abs_bag_minus_simulation'].values())
+    metrics = json.loads((tmp_path / 'metrics.json').read_text())
+    names = [r['name'] for r in metrics['runs']]
+    assert names == ['adaptive (graph)', 'baseline only (graph)']
+    assert metrics['runs'][0]['mrac_active'] and not metrics['runs'][1]['mrac_active']
+    assert '| metric | unit | adaptive (graph) | baseline only (graph) |' in \
+        (run_dir / 'metrics.md').read_text()
