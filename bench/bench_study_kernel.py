@@ -30,6 +30,7 @@ def _timed(fn):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run both measurements and print them."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--batch', type=int, default=1024, help='scenarios per batch')
     parser.add_argument('--seconds', type=float, default=10.0,

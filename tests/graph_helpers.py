@@ -8,28 +8,27 @@ steps (the reference a live retune is checked against).
 """
 from __future__ import annotations
 
+from pathlib import Path
 import signal
 import subprocess
 import threading
 import time
-from pathlib import Path
 from typing import Any, Callable, Mapping
 
-import numpy as np
-import rclpy
+from cg_bringup.graph import graph_nodes, node_command, NODES, write_params
+from cg_bringup.reference import reference_value
+from cg_bringup.scenario import Scenario
+from cg_mrac.laws import make_law
+from cg_plant.interfaces import FIELDS
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.srv import SetParameters
+import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-
-from cg_bringup.graph import NODES, graph_nodes, node_command, write_params
-from cg_bringup.reference import reference_value
-from cg_bringup.scenario import Scenario
-from cg_mrac.laws import make_law
-from cg_plant.interfaces import FIELDS
 
 __all__ = ['PROBE_NAME', 'NodeProcesses', 'Probe', 'simulate_alpha', 'wait_until']
 
@@ -156,8 +155,10 @@ class Probe:
             self.statuses.extend((time.monotonic(), s) for s in msg.status)
 
     def wait_matched(self, topics: tuple[str, ...], timeout_s: float = 120.0) -> None:
-        """Wait until each of ``topics`` has a matched publisher (start the plant after this,
-        so that no early sample of an already running node is missed)."""
+        """Wait until each of ``topics`` has a matched publisher.
+
+        Start the plant after this, so that no early sample of a running node is missed.
+        """
         for topic in topics:
             wait_until(lambda t=topic: self._subs[t].get_publisher_count() > 0, timeout_s,
                        f'a publisher of {topic} matched to the probe')
@@ -176,7 +177,7 @@ class Probe:
                 np.array([v[idx] for _, v in data], dtype=float))
 
     def find_status(self, name: str, text: str, after: float = 0.0):
-        """The first DiagnosticStatus ``name`` whose message contains ``text`` (or None)."""
+        """Return the first DiagnosticStatus ``name`` whose message has ``text`` (or None)."""
         with self._lock:
             for wall, status in self.statuses:
                 if wall >= after and status.name == name and text in status.message:
@@ -218,8 +219,10 @@ class Probe:
 
 def simulate_alpha(scenario: Scenario,
                    mrac_changes: Mapping[int, Mapping[str, Any]] | None = None) -> np.ndarray:
-    """True alpha_k of ``scenario`` as in ``cg_bringup.simulator.simulate``, with
-    ``law.update_settings(**mrac_changes[k])`` applied just before step k (a live retune)."""
+    """Return the true alpha_k of ``scenario`` as ``cg_bringup.simulator.simulate`` does.
+
+    ``law.update_settings(**mrac_changes[k])`` is applied just before step k (a live retune).
+    """
     plant = scenario.plant.make_plant()
     baseline = scenario.baseline.make_controller()
     law = make_law(scenario.law, scenario.mrac) if scenario.mrac_enabled else None
@@ -236,4 +239,3 @@ def simulate_alpha(scenario: Scenario,
             u += law.step(y, r, dt_s).u_ad
         plant.step(u)
     return alpha
-

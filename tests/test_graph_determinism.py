@@ -1,13 +1,12 @@
 """The node graph (5 processes over DDS, lock-step) gives the in-process simulator's trajectory."""
 from __future__ import annotations
 
-import numpy as np
-import pytest
-
 from cg_bringup.graph import run_graph
 from cg_bringup.scenario import SCENARIOS
 from cg_bringup.simulator import simulate
-from graph_helpers import PROBE_NAME, Probe
+from graph_helpers import Probe, PROBE_NAME
+import numpy as np
+import pytest
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 

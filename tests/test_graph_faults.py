@@ -1,19 +1,18 @@
-"""Faults in the live graph: MRAC killed and restarted, malformed inputs, baseline lost, services."""
+"""Faults in the live graph: MRAC killed/restarted, malformed inputs, baseline lost, services."""
 from __future__ import annotations
 
 import math
-import signal
-
-import numpy as np
-import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
-from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool, Trigger
 
 from cg_bringup.graph import build_params
 from cg_bringup.scenario import SCENARIOS
 from cg_plant.interfaces import FIELDS
-from graph_helpers import PROBE_NAME, NodeProcesses, Probe, wait_until
+from cg_plant.ros_node import publisher_qos
+from diagnostic_msgs.msg import DiagnosticStatus
+from graph_helpers import NodeProcesses, Probe, PROBE_NAME, wait_until
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
 
 pytestmark = pytest.mark.graph
 
@@ -86,12 +85,13 @@ def test_mrac_killed_then_restarted_falls_back_and_recovers(tmp_path):
 
 
 def test_malformed_inputs_are_rejected_then_baseline_lost_ends_the_run(tmp_path):
-    """The test plays the baseline: good u_bl, then NaN, wrong length, wrong names, then silence."""
+    """Play the baseline: good u_bl, then NaN, wrong length, wrong names, then silence."""
     bad_steps = {5: 'nan', 6: 'short', 7: 'names'}
     sent: dict[int, float] = {}
 
     def setup(node):
-        pub = node.create_publisher(JointState, '/baseline/output', 10)
+        pub = node.create_publisher(JointState, '/baseline/output',
+                                    publisher_qos('/baseline/output'))  # the graph's contract
 
         def on_state(msg: JointState) -> None:
             k = (msg.header.stamp.sec * S + msg.header.stamp.nanosec) // 1_000_000
@@ -129,7 +129,7 @@ def test_malformed_inputs_are_rejected_then_baseline_lost_ends_the_run(tmp_path)
     assert code == 3, log
     assert 'baseline lost' in log and 'Traceback' not in log
     assert lost is not None and lost.level == DiagnosticStatus.ERROR
-    assert dict(lost.values and [(v.key, v.value) for v in lost.values])['rejected_u_bl'] == '3'
+    assert {v.key: v.value for v in lost.values}['rejected_u_bl'] == '3'
     assert len(u_bl) == 21  # steps 0..20 applied, then the plant held
     expected = [sent.get(k, sent[4]) for k in range(21)]  # the last good value stands in
     np.testing.assert_array_equal(u_bl, expected)

@@ -3,15 +3,14 @@ from __future__ import annotations
 
 import math
 
+from cg_bringup.graph import build_params
+from cg_bringup.scenario import SCENARIOS
+from cg_bringup.simulator import simulate
+from graph_helpers import NodeProcesses, Probe, PROBE_NAME, simulate_alpha, wait_until
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
-
-from cg_bringup.graph import build_params
-from cg_bringup.scenario import SCENARIOS
-from cg_bringup.simulator import simulate
-from graph_helpers import PROBE_NAME, NodeProcesses, Probe, simulate_alpha, wait_until
 
 pytestmark = pytest.mark.graph
 
@@ -91,4 +90,3 @@ def test_retune_acts_from_its_stamp_on_and_not_before(retuned_run):
     assert np.max(np.abs(alpha[:k_star + 2] - unchanged[:k_star + 2])) <= 1e-9
     assert np.max(np.abs(alpha - retuned)) <= 1e-9
     assert np.max(np.abs(alpha[k_star + 2:] - unchanged[k_star + 2:])) > 1e-7
-

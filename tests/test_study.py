@@ -1,12 +1,10 @@
 """The study tool: cases, classification, CLI outputs read back, resume, local and Dask runs."""
 import csv
 import math
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -22,7 +20,7 @@ from cg_bringup.study_runner import read_results, run_study
 from cg_plant.errors import ParameterError
 
 GRID = ['grid', '--laws', 'paper', 'normalised', '--gammas', '2', '300', '--epsilons', '0.02',
-        '--amplitudes', '0.01', '0.1', '--duration', '20', '--no-progress']
+        '--amplitudes', '0.01', '0.1', '--duration', '8', '--period', '4', '--no-progress']
 
 
 def _synthetic(sq_ad, sq_bl, K_end, K_q3=None, n_proj_last=0.0, frozen=False, max_alpha=0.1):
@@ -107,10 +105,10 @@ def test_cli_grid_writes_tables_and_maps_that_read_back(tmp_path, capsys):
     # an independent check of one row with the one-at-a-time simulator and the paper metric
     row = next(r for r in table if r['law'] == 'paper' and r['gamma'] == 300.0
                and r['amplitude_rad'] == 0.1)
-    case = Case('paper', 300.0, 0.02, 0.1, 'aft', 0.0, 20.0)
+    case = Case('paper', 300.0, 0.02, 0.1, 'aft', 0.0, 8.0, period_s=4.0)
     ad, bl, nom = simulate(case.scenario()), simulate(case.baseline()), simulate(case.nominal())
-    rms_ad = rms_difference_last_period(ad.t, ad.alpha, nom.alpha, 20.0)
-    rms_bl = rms_difference_last_period(bl.t, bl.alpha, nom.alpha, 20.0)
+    rms_ad = rms_difference_last_period(ad.t, ad.alpha, nom.alpha, 4.0)
+    rms_bl = rms_difference_last_period(bl.t, bl.alpha, nom.alpha, 4.0)
     assert row['rms_end'] == pytest.approx(rms_ad, rel=1e-9)
     assert row['reduction_end'] == pytest.approx(rms_bl / rms_ad, rel=1e-9)
     assert row['K_z_alpha'] == pytest.approx(ad.K_z[-1, 0], abs=0.02)
@@ -127,7 +125,8 @@ def test_interrupted_study_resumes_from_saved_parts(tmp_path):
     out = tmp_path / 'resume'
     cmd = [sys.executable, '-m', 'cg_bringup.study', 'grid', '--laws', 'paper', 'alpha_only',
            'integral', '--gammas', '10', '100', '--epsilons', '0.01', '0.02', '--amplitudes',
-           '0.01', '0.02', '0.05', '0.1', '--duration', '10', '--jobs', '1', '--no-progress',
+           '0.01', '0.02', '0.05', '0.1', '--duration', '4', '--period', '2', '--jobs', '1',
+           '--no-progress',
            '--no-maps', '--out', str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 120
@@ -145,9 +144,10 @@ def test_interrupted_study_resumes_from_saved_parts(tmp_path):
 
 def test_dask_local_cluster_gives_the_local_results(tmp_path):
     from distributed import LocalCluster
-    cases = grid_cases(['normalised'], [2.0], [0.2], [0.005, 0.05], duration_s=10.0)
+    cases = grid_cases(['normalised'], [2.0], [0.2], [0.005, 0.05], duration_s=4.0,
+                       period_s=2.0)
     local = run_study(cases, tmp_path / 'local', jobs=1, progress=False, log=lambda s: None)
-    with LocalCluster(n_workers=1, processes=False, host='127.0.0.1',
+    with LocalCluster(n_workers=1, processes=False, protocol='tcp://', host='127.0.0.1',
                       dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith('tcp://127.0.0.1:')
         remote = run_study(cases, tmp_path / 'dask', scheduler=cluster.scheduler_address,

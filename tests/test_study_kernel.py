@@ -9,7 +9,7 @@ from cg_bringup.reference import ReferenceSettings, reference_value
 from cg_plant.plant_settings import PlantSettings
 
 NOISE = {'noise_alpha_rad': 5e-4, 'noise_q_rad_s': 2e-3}
-BASE = get_scenario('fig3_aft').replace(duration_s=2.5, reference={'period_s': 1.0})
+BASE = get_scenario('fig3_aft').replace(duration_s=2.0, reference={'period_s': 1.0})
 
 #: One scenario per law and option, with noise, c.g. motion, elevator limit and MRAC off.
 MIXED = [
@@ -27,10 +27,10 @@ MIXED = [
                  mrac={'modification': 'e', 'sigma': 2.0, 'epsilon_n': 0.0}),
     BASE.replace(mrac_enabled=False),
     BASE.replace(law='normalised', plant=dict(NOISE, seed=5),
-                 mrac={'gamma_n': 5.0, 'epsilon_n': 0.05, 'e_filter_tau_s': 0.05}),
+                 mrac={'gamma_n': 5.0, 'epsilon_n': 0.05, 'adapt_filter_tau_s': 0.05}),
     BASE.replace(reference={'profile': 'doublet', 'period_s': 1.5}, baseline={'k_i': 2.0},
                  mrac={'gamma_z': 3000., 'gamma_r': 3000., 'kz_max': 0.1, 'kr_max': 0.02,
-                       'epsilon': 0.0, 'e_filter_tau_s': 0.02}),
+                       'epsilon': 0.0, 'adapt_filter_tau_s': 0.02}),
 ]
 FIELDS = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'e_norm', 'in_deadzone',
           'projecting', 'K_r')
@@ -63,8 +63,8 @@ def test_batched_equals_one_at_a_time_to_1e_12(mixed_batch, single_runs):
 def test_integral_gain_history_matches_the_law(mixed_batch):
     from cg_mrac.laws import make_law
     sc = MIXED[4]
-    plant, ctrl, law = sc.plant.make_plant(), sc.baseline.make_controller(), make_law(sc.law,
-                                                                                       sc.mrac)
+    plant, ctrl = sc.plant.make_plant(), sc.baseline.make_controller()
+    law = make_law(sc.law, sc.mrac)
     K_i = []
     for k in range(sc.n_steps):
         y = plant.measure()
@@ -134,7 +134,7 @@ def test_vectorised_reference_and_schedule_match_the_scalar_ones():
 
 
 def test_batch_rejects_mixed_lengths_and_bad_indices():
-    with pytest.raises(ValueError, match='the batch needs dt_s=0.001, n_steps=2500'):
+    with pytest.raises(ValueError, match='the batch needs dt_s=0.001, n_steps=2000'):
         run_batch([BASE, BASE.replace(duration_s=3.0)])
     with pytest.raises(ValueError, match='nominal_index must hold 1 indices'):
         run_batch([BASE], nominal_index=[3])

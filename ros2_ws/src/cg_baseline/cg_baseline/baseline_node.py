@@ -6,14 +6,13 @@ start-up; k_i is live) and dt_s.
 """
 from __future__ import annotations
 
-import numpy as np
-from sensor_msgs.msg import JointState
-
 from cg_baseline.settings import BaselineSettings
 from cg_plant.controller_node import ControllerNode
 from cg_plant.ros_messages import VectorWriter
 from cg_plant.ros_node import publisher_qos, run
 from cg_plant.ros_params import SettingsParameters
+import numpy as np
+from sensor_msgs.msg import JointState
 
 __all__ = ['BaselineNode', 'main']
 

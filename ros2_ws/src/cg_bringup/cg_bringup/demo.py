@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 from cg_bringup.analyse import analyse, load_runs
 from cg_bringup.graph import run_graph
@@ -116,8 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'metrics written to {args.json}')
     print(metrics_table(metrics, steps=False))
     dev = summary['max_abs_bag_minus_simulation']
-    print(f"error reduction RMS(alpha - nominal), last period: "
-          f"{summary['error_reduction_last_period']:.2f}x (paper: >= 5)")
+    ratio = summary['error_reduction_last_period']
+    print(f'error reduction RMS(alpha - nominal), last period: {ratio:.2f}x (paper: >= 5)')
     print('bags vs in-process simulation, max abs difference: '
           + ', '.join(f'{k} {v:.1e}' for k, v in dev.items()))
     print(f'demo: total {time.monotonic() - t0:.0f} s; results in {run_dir}/ '

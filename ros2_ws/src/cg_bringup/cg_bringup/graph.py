@@ -15,17 +15,15 @@ from this module, so they start the same processes with the same parameter file:
 from __future__ import annotations
 
 import dataclasses
-import os
-import shutil
 from dataclasses import dataclass
+import os
 from pathlib import Path
+import shutil
 from typing import Any, Iterable, Mapping
-
-import yaml
 
 from cg_baseline.settings import BaselineSettings
 from cg_bringup.reference import ReferenceSettings
-from cg_bringup.scenario import Scenario, get_scenario
+from cg_bringup.scenario import get_scenario, Scenario
 from cg_mrac.mrac_node_settings import MracNodeSettings
 from cg_mrac.settings import MracSettings
 from cg_plant.errors import ParameterError
@@ -33,10 +31,13 @@ from cg_plant.interfaces import NODE_NAMES
 from cg_plant.node_settings import MODES, PlantNodeSettings, SampleTimeSettings
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.settings import setting_specs
+import yaml
 
 __all__ = ['NODES', 'NODE_PARAMETERS', 'PARAMS_FILE_NAME', 'RECORDER', 'NodeSpec',
-           'build_params', 'default_params', 'default_params_file', 'find_executable', 'graph_nodes',
-           'load_params', 'node_command', 'run_graph', 'scenario_params', 'write_params']
+           'build_params', 'default_params', 'default_params_file', 'find_executable',
+           'graph_nodes',
+           'load_params', 'node_command', 'run_graph', 'scenario_params', 'validate_params',
+           'write_params']
 
 PARAMS_FILE_NAME = 'cg_mrac.yaml'
 _PARAMS_KEY = 'ros__parameters'
@@ -102,7 +103,7 @@ def scenario_params(scenario: Scenario) -> dict[str, dict[str, dict[str, Any]]]:
 
 
 def default_params() -> dict[str, dict[str, dict[str, Any]]]:
-    """The default Scenario plus the node settings' defaults: the content of cg_mrac.yaml."""
+    """Return the default Scenario plus the node settings' defaults (cg_mrac.yaml)."""
     params = scenario_params(Scenario())
     for node in NODE_PARAMETERS:
         defaults = {k: _ros_value(v) for k, v in _field_defaults(node).items()}
@@ -165,7 +166,7 @@ def build_params(*, params_file: str | os.PathLike | None = None,
                  scenario: Scenario | str | None = None, sets: Iterable[str] = (),
                  mode: str | None = None, duration_s: float | None = None,
                  mrac: bool | None = None) -> dict[str, dict[str, dict[str, Any]]]:
-    """The parameters of every node: file, then scenario, then ``sets``, mode, duration, mrac.
+    """Build every node's parameters: file, scenario, ``sets``, mode, duration, mrac.
 
     Parameters
     ----------
@@ -176,12 +177,16 @@ def build_params(*, params_file: str | os.PathLike | None = None,
     sets : iterable of str
         ``node.parameter=value`` overrides (values parsed as YAML).
     mode : {'lockstep', 'realtime'}, optional
+        Time mode of the plant.
     duration_s : float, optional
         Run length (s).
     mrac : bool, optional
         False runs the baseline alone (the MRAC node is not started).
 
+    Notes
+    -----
     The plant's ``dt_s`` is copied to every node, so the sample time is set in one place.
+
     """
     params = load_params(params_file if params_file is not None else default_params_file())
     if scenario is not None:
@@ -208,7 +213,24 @@ def build_params(*, params_file: str | os.PathLike | None = None,
         for node in NODE_PARAMETERS:
             if node != plant:
                 params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['dt_s'] = dt
+    validate_params(params)
     return params
+
+
+def validate_params(params: Mapping) -> None:
+    """Check every node's values with its settings dataclasses (what the node will check).
+
+    Raises ParameterError naming the node, so a bad ``--set`` fails before anything starts.
+    """
+    for node, classes in NODE_PARAMETERS.items():
+        values = params.get(node, {}).get(_PARAMS_KEY, {})
+        for cls in classes:
+            mine = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()
+                    if k in setting_specs(cls)}
+            try:
+                cls(**mine)
+            except ValueError as err:
+                raise ParameterError(f'{node}: {err}') from err
 
 
 def write_params(params: Mapping, path: str | os.PathLike) -> Path:
@@ -222,7 +244,7 @@ def write_params(params: Mapping, path: str | os.PathLike) -> Path:
 
 
 def graph_nodes(params: Mapping) -> list[NodeSpec]:
-    """The nodes to start for ``params`` (no MRAC node when ``plant.mrac_enabled`` is false)."""
+    """List the nodes to start for ``params`` (no MRAC when ``plant.mrac_enabled`` is false)."""
     plant = params.get(NODE_NAMES['plant'], {}).get(_PARAMS_KEY, {})
     with_mrac = plant.get('mrac_enabled', True)
     return [spec for spec in NODES if with_mrac or spec.name != NODE_NAMES['mrac']]
@@ -264,7 +286,7 @@ def find_executable(package: str, executable: str) -> Path:
 
 
 def default_params_file() -> Path:
-    """The installed ``share/cg_bringup/config/cg_mrac.yaml`` (else the source copy)."""
+    """Return the installed ``share/cg_bringup/config/cg_mrac.yaml`` (else the source copy)."""
     for prefix in _prefixes('cg_bringup'):
         candidate = prefix / 'share' / 'cg_bringup' / 'config' / PARAMS_FILE_NAME
         if candidate.is_file():
@@ -274,7 +296,7 @@ def default_params_file() -> Path:
 
 def node_command(spec: NodeSpec, params_file: str | os.PathLike,
                  extra_params: Mapping[str, Any] | None = None) -> list[str]:
-    """The command line that starts ``spec`` with ``params_file`` (and ``-p`` extras)."""
+    """Return the command line that starts ``spec`` with ``params_file`` (+ ``-p`` extras)."""
     cmd = [str(find_executable(spec.package, spec.executable)), '--ros-args',
            '-r', f'__node:={spec.name}', '--params-file', str(params_file)]
     for src, dst in spec.remaps:

@@ -7,14 +7,16 @@ every topic of ``cg_plant.interfaces.TOPICS`` plus /parameter_events and /diagno
 ``flush_period_s`` (1.0: a chunk is finished at least this often, so SIGKILL loses at most that
 much), ``queue_depth`` (10000: reader history per topic), ``status_period_s`` (1.0).
 
-Each message: log time = receive time on the node clock (simulation time with use_sim_time),
-publish time = its header / leading Time stamp when the type has one, else the receive time.
+Each message: log time = receive time on the node clock (with use_sim_time: simulation time,
+never earlier than the newest stamp taken, so log time >= publish time), publish time = its
+header / leading Time stamp when the type has one, else the receive time.
 Subscriptions request the QoS the publishers offer (reliable unless a publisher offers best
 effort; transient local if all do), as rosbag2 does; before a publisher exists, what the graph's
 publishers offer (``cg_plant.interfaces.QOS``: transient local for the data topics, so samples
 sent before discovery matched the recorder still arrive). The channel records the offers seen
-when the first message arrived. Once every subscription exists the node publishes a DiagnosticStatus
-``recorder`` with message ``ready`` on /diagnostics, then its counts every status period.
+when the first message arrived. Once every subscription exists the node publishes a
+DiagnosticStatus ``recorder`` with message ``ready`` on /diagnostics, then its counts every
+status period.
 SIGINT / SIGTERM: take what is still queued, then write the summary and metadata.yaml.
 
 Run stand-alone: ``ros2 run cg_bringup recorder --ros-args -p output_dir:=/tmp/bag``.
@@ -31,6 +33,7 @@ from cg_bringup.msg_definition import stamp_from_cdr
 from cg_plant.interfaces import QOS, TOPICS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -106,12 +109,17 @@ class Recorder(Node):
         self._subs: dict[str, object] = {}
         self._clock = self.get_clock()
         self._busy_s = 0.0
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._sim_now = 0
         self._requested: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._subscribe_known()
-        self.create_timer(0.5, self._discover)
-        self.create_timer(flush_period_s, self._writer.flush)
-        self.create_timer(status_period_s, self._publish_status)
+        # Wall-clock (steady) timers: with use_sim_time the node clock stands still until the
+        # first /clock, and 'ready' must go out before the graph starts it.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.5, self._discover, clock=steady)
+        self.create_timer(flush_period_s, self._writer.flush, clock=steady)
+        self.create_timer(status_period_s, self._publish_status, clock=steady)
         self.get_logger().info(
             f'recording {len(self._wanted)} topics to {self._writer.path} '
             f'(compression {self._compression}, chunks of {chunk_kib} KiB, flushed every '
@@ -222,6 +230,14 @@ class Recorder(Node):
                         next((h for h in hashes if h.startswith('RIHS')), None))
         now_ns = self._clock.now().nanoseconds
         stamp = stamp_from_cdr(data) if w.is_stamped(topic) else None
+        if self._sim_time:
+            # The node clock follows /clock through the executor, behind the messages this node
+            # takes directly, and discovery may match /clock after the data topics. A message
+            # stamped t was sent at simulation time t, so the simulation clock has reached at
+            # least the newest stamp taken: "now" is never earlier than that.
+            if stamp is not None:
+                self._sim_now = max(self._sim_now, stamp)
+            now_ns = max(now_ns, self._sim_now)
         w.write(topic, data, now_ns, now_ns if stamp is None else stamp)
 
     def _take(self, topic: str, limit: int) -> int:
@@ -245,7 +261,10 @@ class Recorder(Node):
         a loop while messages keep coming is several times faster.
         """
         t0 = time.perf_counter()
-        n = sum(self._take(topic, limit) for topic in list(self._subs))
+        # /clock first: a sample's messages follow its /clock, so their log time is not older
+        # than their stamp.
+        topics = sorted(self._subs, key=lambda t: t != '/clock')
+        n = sum(self._take(topic, limit) for topic in topics)
         if n:
             self._busy_s += time.perf_counter() - t0
         return n

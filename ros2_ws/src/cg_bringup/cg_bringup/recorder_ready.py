@@ -13,8 +13,10 @@ __all__ = ['wait_until_ready']
 
 def wait_until_ready(alive: Callable[[], bool], timeout_s: float, *,
                      name: str = 'recorder', message: str = 'ready') -> bool:
-    """True once a DiagnosticStatus ``name`` with message ``message`` arrived; False if
-    ``alive()`` turns false or ``timeout_s`` (wall) passes first."""
+    """Wait for a DiagnosticStatus ``name`` with message ``message``; True once it arrived.
+
+    False if ``alive()`` turns false or ``timeout_s`` (wall) passes first.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context

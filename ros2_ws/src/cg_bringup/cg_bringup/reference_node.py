@@ -7,15 +7,14 @@ extra message hop. Every ReferenceSettings field is a live parameter.
 """
 from __future__ import annotations
 
+from cg_bringup.reference import reference_value, ReferenceSettings
+from cg_plant.node_settings import SampleTimeSettings
+from cg_plant.ros_messages import diagnostic_array, stamp_to_ns, VectorWriter
+from cg_plant.ros_node import publisher_qos, run, subscriber_qos
+from cg_plant.ros_params import SettingsParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
-from cg_bringup.reference import ReferenceSettings, reference_value
-from cg_plant.node_settings import SampleTimeSettings
-from cg_plant.ros_messages import VectorWriter, diagnostic_array, stamp_to_ns
-from cg_plant.ros_node import publisher_qos, run, subscriber_qos
-from cg_plant.ros_params import SettingsParameters
 
 __all__ = ['ReferenceNode', 'main']
 

@@ -1,4 +1,4 @@
-"""Robustness study of the adaptive laws: grids / random samples, classified, mapped, resumable.
+r"""Robustness study of the adaptive laws: grids / random samples, classified, mapped, resumable.
 
     study grid --laws paper normalised --gammas 10 100 1000 --epsilons 0.01 0.02 \\
                --amplitudes 0.002 0.02 0.2 --duration 400 --out study_out/paper
@@ -50,8 +50,11 @@ def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
 def headline_cases(law: str, gamma: float, epsilon: float, extra: dict[str, Any] | None = None,
                    amplitudes: Sequence[float] = HEADLINE_AMPLITUDES, long_s: float = 1000.0,
                    seed: int = 0) -> list[Case]:
-    """The headline check: aft c.g. to ``long_s`` and forward c.g. to 200 s at every amplitude,
-    noise off and on; c.g. drift (400 s) and store release (300 s) at 0.002, 0.05 and 0.2 rad."""
+    """Build the headline cases of one law and tuning.
+
+    Aft c.g. to ``long_s`` and forward c.g. to 200 s at every amplitude, noise off and on; c.g.
+    drift (400 s) and store release (300 s) at the smallest, 0.05 and the largest amplitude.
+    """
     ex = tuple(sorted((extra or {}).items()))
     cases = []
     for noise in (0.0, 1.0):
@@ -126,9 +129,11 @@ def _space(p: argparse.ArgumentParser) -> None:
     p.add_argument('--noise', nargs='+', type=float, default=[0.0],
                    help='noise levels, multiples of std (0.0005 rad, 0.002 rad/s)')
     p.add_argument('--duration', type=float, default=200.0, help='run length (s)')
+    p.add_argument('--period', type=float, default=20.0, help='square-wave period (s)')
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface (sub-commands grid, sample, headline, maps)."""
     parser = argparse.ArgumentParser(prog='study', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='cmd', required=True)
     g = sub.add_parser('grid', help='full factorial grid')
@@ -156,6 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``study`` executable; returns the exit code."""
     args = build_parser().parse_args(argv)
     if args.cmd == 'maps':
         rows = read_results(args.out)
@@ -169,11 +175,11 @@ def main(argv: list[str] | None = None) -> int:
     extra = _parse_set(args.set)
     if args.cmd == 'grid':
         cases = grid_cases(args.laws, args.gammas, args.epsilons, args.amplitudes, args.cg,
-                           args.noise, args.duration, extra, args.seed)
+                           args.noise, args.duration, extra, args.seed, args.period)
     elif args.cmd == 'sample':
         cases = sample_cases(args.n, args.laws, tuple(args.gamma_range),
                              tuple(args.epsilon_range), tuple(args.amplitude_range), args.cg,
-                             args.noise, args.duration, extra, args.seed)
+                             args.noise, args.duration, extra, args.seed, args.period)
     else:
         cases = headline_cases(args.law, args.gamma, args.epsilon, extra, long_s=args.long,
                                seed=args.seed)

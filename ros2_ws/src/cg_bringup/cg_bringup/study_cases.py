@@ -138,11 +138,13 @@ def _extra_pairs(extra: dict[str, Any] | None) -> tuple:
 def grid_cases(laws: Sequence[str], gammas: Sequence[float], epsilons: Sequence[float],
                amplitudes: Sequence[float], cgs: Sequence[str] = ('aft',),
                noises: Sequence[float] = (0.0,), duration_s: float = 200.0,
-               extra: dict[str, Any] | None = None, seed: int = 0) -> list[Case]:
+               extra: dict[str, Any] | None = None, seed: int = 0,
+               period_s: float = 20.0) -> list[Case]:
     """Every combination of the given values (full factorial grid)."""
     ex = _extra_pairs(extra)
     return [Case(law=law, gamma=float(g), epsilon=float(e), amplitude_rad=float(a), cg=cg,
-                 noise=float(nz), duration_s=float(duration_s), seed=seed, extra=ex)
+                 noise=float(nz), duration_s=float(duration_s), period_s=float(period_s),
+                 seed=seed, extra=ex)
             for law, g, e, a, cg, nz in itertools.product(laws, gammas, epsilons, amplitudes,
                                                           cgs, noises)]
 
@@ -157,7 +159,7 @@ def sample_cases(n: int, laws: Sequence[str], gamma_range: tuple[float, float],
                  epsilon_range: tuple[float, float], amplitude_range: tuple[float, float],
                  cgs: Sequence[str] = ('aft',), noises: Sequence[float] = (0.0,),
                  duration_s: float = 200.0, extra: dict[str, Any] | None = None,
-                 seed: int = 0) -> list[Case]:
+                 seed: int = 0, period_s: float = 20.0) -> list[Case]:
     """``n`` random cases: gamma, epsilon and amplitude log-uniform, the rest uniform choices.
 
     The same ``seed`` gives the same cases (so an interrupted sample study resumes).
@@ -172,7 +174,8 @@ def sample_cases(n: int, laws: Sequence[str], gamma_range: tuple[float, float],
     ex = _extra_pairs(extra)
     return [Case(law=laws[law_i[i]], gamma=float(g[i]), epsilon=float(e[i]),
                  amplitude_rad=float(a[i]), cg=cgs[cg_i[i]], noise=float(noises[nz_i[i]]),
-                 duration_s=float(duration_s), seed=seed, extra=ex) for i in range(n)]
+                 duration_s=float(duration_s), period_s=float(period_s), seed=seed, extra=ex)
+            for i in range(n)]
 
 
 def unique(cases: Iterable[Case]) -> list[Case]:

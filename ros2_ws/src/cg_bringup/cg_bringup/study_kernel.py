@@ -149,7 +149,7 @@ def _law_arrays(scenarios: Sequence[Scenario], design) -> dict[str, np.ndarray]:
                          ('kr_max', cfg.kr_max), ('ki_max', cfg.ki_max), ('eps_p', cfg.eps_p),
                          ('adapt', cfg.adaptation_enabled and sc.mrac_enabled),
                          ('on', sc.mrac_enabled), ('mod', _MODS[cfg.modification]),
-                         ('sigma', cfg.sigma), ('tau', cfg.e_filter_tau_s)):
+                         ('sigma', cfg.sigma), ('tau', cfg.adapt_filter_tau_s)):
             cols[key].append(val)
     return {k: np.array(v) for k, v in cols.items()}
 
@@ -321,8 +321,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     Ki = np.zeros(B)
     xi = np.zeros(B)
     zero = np.zeros(B)
-    ef0 = np.zeros(B)
-    ef1 = np.zeros(B)
+    FLT = np.zeros((5, B))  # low-passed [e0, e1, z0, z1, r] (adapt_filter_tau_s > 0)
     filt = L['tau'] > 0.0
     any_filt = bool(filt.any())
     f_pole = np.array([math.exp(-dt_s / t) if t > 0.0 else 0.0 for t in L['tau']])
@@ -403,25 +402,28 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
             e1 = z1 - zm1
             e2 = e0 * e0 + e1 * e1
             e_norm = np.sqrt(e2)
-            if any_filt:  # AdaptiveLaw: the adaptation uses the previous filtered error
-                ea0 = np.where(filt, ef0, e0)
-                ea1 = np.where(filt, ef1, e1)
-                ef0 = np.where(filt, f_pole * ef0 + (1.0 - f_pole) * e0, 0.0)
-                ef1 = np.where(filt, f_pole * ef1 + (1.0 - f_pole) * e1, 0.0)
+            if any_filt:  # AdaptiveLaw: the adaptation uses e, z, r low-passed alike
+                FLT = np.where(filt, f_pole * FLT + (1.0 - f_pole) * np.array([e0, e1, z0, z1, r]),
+                               0.0)
+                ea0 = np.where(filt, FLT[0], e0)
+                ea1 = np.where(filt, FLT[1], e1)
+                za0 = np.where(filt, FLT[2], z0)
+                za1 = np.where(filt, FLT[3], z1)
+                ra = np.where(filt, FLT[4], r)
                 ea_norm = np.where(filt, np.sqrt(ea0 * ea0 + ea1 * ea1), e_norm)
             else:
-                ea0, ea1, ea_norm = e0, e1, e_norm
+                ea0, ea1, ea_norm, za0, za1, ra = e0, e1, e_norm, z0, z1, r
             u_ad = -(Kz0 * z0 + Kz1 * z1)
             if any_kr:
                 u_ad = u_ad + Kr * r
             if any_ki:
                 u_ad = u_ad - Ki * xi
             if all_norm:
-                m2 = m0sq + (z0 * z0 + z1 * z1) + r * r
+                m2 = m0sq + (za0 * za0 + za1 * za1) + ra * ra
                 m = np.sqrt(m2)
                 in_dz = ea_norm / m <= eps
             elif any_norm:
-                m2 = np.where(norm, m0sq + (z0 * z0 + z1 * z1) + r * r, 1.0)
+                m2 = np.where(norm, m0sq + (za0 * za0 + za1 * za1) + ra * ra, 1.0)
                 m = np.sqrt(m2)
                 in_dz = np.where(norm, ea_norm / m, ea_norm) <= eps
             else:
@@ -435,7 +437,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 if go.any():
                     s_e = (ea0 * PB0 + ea1 * PB1) * sgn
                     gs = gz * s_e
-                    kd0 = gs * (z0 if mask0_one else z0 * mask0)
+                    kd0 = gs * (za0 if mask0_one else za0 * mask0)
                     if m2 is not None:
                         kd0 = kd0 / m2
                     if any_mod:
@@ -447,7 +449,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                         n0, p_z = _euler_scalar(Kz0, kd0, dt_s, kz_max, eps_p)
                         n1 = zero
                     else:
-                        kd1 = gs * (z1 if mask1_one else z1 * mask1)
+                        kd1 = gs * (za1 if mask1_one else za1 * mask1)
                         if m2 is not None:
                             kd1 = kd1 / m2
                         if any_mod:
@@ -457,7 +459,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                     Kz1 = np.where(go, n1, Kz1)
                     proj = p_z
                     if any_kr:
-                        kdr = -gr * s_e * r
+                        kdr = -gr * s_e * ra
                         if m2 is not None:
                             kdr = kdr / m2
                         if any_mod:
@@ -509,9 +511,10 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         if bad.any():
             frozen |= bad
             t_frozen[bad] = c1 * dt_s
-            for arr in (x0, x1, integ, Kz0, Kz1, Kr, Ki, xi, ef0, ef1):
+            for arr in (x0, x1, integ, Kz0, Kz1, Kr, Ki, xi):
                 arr[bad] = 0.0
             REF[:, bad] = 0.0
+            FLT[:, bad] = 0.0
             max_alpha[bad] = np.inf
             max_u[bad] = np.inf
             adapt = adapt & ~bad

@@ -59,7 +59,8 @@ def _draw(path: Path, xs, ys, red, cls, xlabel: str, ylabel: str, title: str) ->
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(1.0 + 0.9 * len(xs), 1.2 + 0.55 * len(ys)))
+    fig, ax = plt.subplots(figsize=(max(5.0, 2.2 + 0.8 * len(xs)),
+                                    max(3.0, 1.4 + 0.5 * len(ys))))
     with np.errstate(divide='ignore', invalid='ignore'):
         val = np.log10(np.where(red > 0, red, 1e-3))
     im = ax.imshow(val, origin='lower', cmap='RdYlGn', vmin=-0.3, vmax=2.0, aspect='auto')
@@ -85,7 +86,7 @@ def _draw(path: Path, xs, ys, red, cls, xlabel: str, ylabel: str, title: str) ->
 
 
 def write_maps(rows: Sequence[dict[str, Any]], out_dir: Path) -> list[Path]:
-    """Write the maps of every (law, c.g. motion, noise) slice that has a 2-D grid; return paths."""
+    """Write the maps of every (law, c.g., noise) slice that has a 2-D grid; return the paths."""
     out_dir = Path(out_dir)
     paths = []
     slices: dict[tuple, list] = {}
@@ -97,14 +98,16 @@ def write_maps(rows: Sequence[dict[str, Any]], out_dir: Path) -> list[Path]:
         if len({r['gamma'] for r in sub}) > 1 and len({r['epsilon'] for r in sub}) > 1:
             xs, ys, red, cls = cell_grid(sub, 'gamma', 'epsilon')
             p = out_dir / f'map_gamma_epsilon_{tag}.png'
+            amps = sorted({r['amplitude_rad'] for r in sub})
             _draw(p, xs, ys, red, cls, 'gamma', 'epsilon',
-                  f'{desc}\nworst case over amplitudes {sorted({r["amplitude_rad"] for r in sub})}')
+                  f'{desc}\nworst case over amplitudes {amps}')
             paths.append(p)
         if len({r['gamma'] for r in sub}) > 1 and len({r['amplitude_rad'] for r in sub}) > 1:
             eps = best_epsilon(sub)
             at = [r for r in sub if r['epsilon'] == eps]
             xs, ys, red, cls = cell_grid(at, 'gamma', 'amplitude_rad')
             p = out_dir / f'map_gamma_amplitude_{tag}.png'
-            _draw(p, xs, ys, red, cls, 'gamma', 'amplitude (rad)', f'{desc}, epsilon {eps:g}')
+            _draw(p, xs, ys, red, cls, 'gamma', 'amplitude (rad)',
+                  f'{desc}, epsilon {eps:g}')
             paths.append(p)
     return paths

@@ -42,7 +42,12 @@ class Thresholds:
 
 
 def _period_rms(sq: np.ndarray, win: int) -> np.ndarray:
-    """(W//2,) RMS per full period from the per-half-period sums ``sq`` (W,)."""
+    """(W//2,) RMS per full period from the per-half-period sums ``sq`` (W,).
+
+    A run shorter than one period gives one value over all its windows.
+    """
+    if len(sq) < 2:
+        return np.sqrt(np.atleast_1d(np.sum(sq)) / (len(sq) * win))
     n = (len(sq) // 2) * 2
     return np.sqrt((sq[0:n:2] + sq[1:n:2]) / (2 * win))
 

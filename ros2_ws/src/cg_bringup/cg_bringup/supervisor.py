@@ -17,14 +17,14 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 from typing import Any, Mapping
 
-from cg_bringup.graph import (RECORDER, NodeSpec, build_params, graph_nodes, node_command,
+from cg_bringup.graph import (build_params, graph_nodes, node_command, NodeSpec, RECORDER,
                               write_params)
 from cg_plant.errors import ParameterError
 from cg_plant.interfaces import NODE_NAMES
@@ -57,6 +57,7 @@ class Supervisor:
         Where node logs and the parameter file go; default under ROS_LOG_DIR.
     timeout_s : float, optional
         Wall-time limit of the whole run; default 60 s + 20 ms per simulated step.
+
     """
 
     def __init__(self, params: Mapping[str, Any], *, record: Path | None = None,
@@ -127,7 +128,10 @@ class Supervisor:
         from cg_bringup.recorder_ready import wait_until_ready
 
         self.record.parent.mkdir(parents=True, exist_ok=True)
-        proc = self._start(RECORDER, params_file, {'output_dir': str(self.record)})
+        # Lock-step: the recorder logs receive times on the simulation clock (issue 4).
+        lockstep = self.params[NODE_NAMES['plant']]['ros__parameters'].get('mode') != 'realtime'
+        proc = self._start(RECORDER, params_file, {'output_dir': str(self.record),
+                                                   'use_sim_time': lockstep})
         if not wait_until_ready(lambda: proc.poll() is None, RECORDER_READY_TIMEOUT_S):
             self.log(f'recorder not ready within {RECORDER_READY_TIMEOUT_S} s '
                      f'(exit code {proc.poll()}); see {self.log_dir / "recorder.log"}')

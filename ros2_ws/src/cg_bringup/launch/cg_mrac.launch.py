@@ -11,15 +11,13 @@ recorder subscribes before step 0.
 """
 import tempfile
 
+from cg_bringup import graph
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, OpaqueFunction,
-                            RegisterEventHandler)
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-from cg_bringup import graph
 
 ARGUMENTS = {
     'scenario': ('', 'named scenario (cg_bringup.scenario.SCENARIOS); empty: the parameter file'),

@@ -14,8 +14,8 @@ Every law here is this update with a different regressor and scaling (docs/adapt
   carried to the state-space setting), with one gain gamma_n and dead zone epsilon_n.
 - ``modification`` sigma / e (any law): the rate of every gain vector K gets
   -gamma sigma K (sigma) or -gamma sigma |s_e| K / m (e; m = 1 un-normalised).
-- ``e_filter_tau_s`` > 0 (any law): the dead zone and s_e use e_f, the error low-passed by
-  e_f[k+1] = a e_f[k] + (1 - a) e[k], a = exp(-dt / tau), taken one sample late (e_f[k]).
+- ``adapt_filter_tau_s`` = tau > 0 (any law): the dead zone, m and the update use e, z and r
+  low-passed alike, f[k] = a f[k-1] + (1 - a) v[k], a = exp(-dt / tau) (u_ad uses z itself).
 
 Discretisation at step k: u_ad uses the gains K_k; the gains advance by forward Euler with the
 projection (then radial clipping, see projection.euler_step); z_m advances by the exact ZOH of
@@ -46,7 +46,7 @@ class MracState:
     """The law's whole state: gains, the reference-model state z_m and the integral x_i.
 
     K_z (2,), K_r, K_i are the adaptive gains; x_i = int (alpha - r) dt (rad s, integral laws);
-    e_f (2,) the low-passed error (e_filter_tau_s > 0).
+    filt (5,) the low-passed [e, z, r] the adaptation uses (adapt_filter_tau_s > 0).
     """
 
     K_z: np.ndarray
@@ -54,11 +54,12 @@ class MracState:
     z_m: np.ndarray
     K_i: float = 0.0
     x_i: float = 0.0
-    e_f: np.ndarray | None = None
+    filt: np.ndarray | None = None
 
     @classmethod
     def zero(cls) -> 'MracState':
-        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2), e_f=np.zeros(2))
+        """All gains, the reference model, the integral and the filter at zero."""
+        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2), filt=np.zeros(5))
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,8 @@ class MracOutput:
     """One MRAC sample. u_ad (rad) and the gains are the ones applied at this step.
 
     e = z - z_m (rad, rad/s); in_deadzone: the dead-zone test held (|e| <= epsilon, or
-    |e| / m <= epsilon_n for the normalised laws; on the filtered error when
-    e_filter_tau_s > 0); projecting: a projection bound acted;
+    |e| / m <= epsilon_n for the normalised laws; on the filtered signals when
+    adapt_filter_tau_s > 0); projecting: a projection bound acted;
     K_i: integral feedback gain (0 for laws without it); m: normalising signal (1 if none).
     """
 
@@ -139,8 +140,8 @@ class AdaptiveLaw:
         return self._disc[dt_s]
 
     def _filter_pole(self, dt_s: float) -> float:
-        """exp(-dt / tau) of the adaptation error filter (cached per dt and tau)."""
-        key = (dt_s, self.settings.e_filter_tau_s)
+        """exp(-dt / tau) of the adaptation signal filter (cached per dt and tau)."""
+        key = (dt_s, self.settings.adapt_filter_tau_s)
         if key not in self._filt:
             self._filt[key] = math.exp(-dt_s / key[1])
         return self._filt[key]
@@ -161,7 +162,7 @@ class AdaptiveLaw:
         return 0.0
 
     def step(self, measurement, r: float, dt_s: float) -> MracOutput:
-        """Compute u_ad for the sensed [alpha, q] and reference ``r`` (rad), then adapt by ``dt_s``."""
+        """Compute u_ad for the sensed [alpha, q] and reference ``r`` (rad); adapt by ``dt_s``."""
         x = as_finite_array('measurement', measurement, (2,))
         r = check_scalar('r', r)
         dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
@@ -171,31 +172,30 @@ class AdaptiveLaw:
         e = z - st.z_m
         e_norm = float(np.sqrt(e @ e))
         u_ad = self._control(z, r)
+        e_a, z_a, r_a, e_a_norm, filt = e, z, r, e_norm, st.filt
+        if cfg.adapt_filter_tau_s > 0.0:
+            # the adaptation sees e, z and r low-passed alike (sensor noise averaged out)
+            a = self._filter_pole(dt_s)
+            prev = st.filt if st.filt is not None else np.zeros(5)
+            filt = a * prev + (1.0 - a) * np.array([e[0], e[1], z[0], z[1], r])
+            e_a, z_a, r_a = filt[0:2], filt[2:4], float(filt[4])
+            e_a_norm = float(np.sqrt(e_a @ e_a))
         if self.normalised:
-            m2 = cfg.m0 * cfg.m0 + float(z @ z) + r * r
+            m2 = cfg.m0 * cfg.m0 + float(z_a @ z_a) + r_a * r_a
             m = math.sqrt(m2)
-            in_dz = e_norm / m <= eps
+            in_dz = e_a_norm / m <= eps
         else:
             m2 = m = 1.0
-            in_dz = e_norm <= eps
-        e_a, e_f = e, st.e_f
-        if cfg.e_filter_tau_s > 0.0:
-            # the adaptation sees the filtered error of the previous samples: sensor noise of
-            # this sample is then uncorrelated with it (no noise x noise bias in s_e z)
-            a = self._filter_pole(dt_s)
-            e_a = st.e_f if st.e_f is not None else np.zeros(2)
-            e_f = a * e_a + (1.0 - a) * e
-            e_a_norm = float(np.sqrt(e_a @ e_a))
-            in_dz = (e_a_norm / m if self.normalised else e_a_norm) <= eps
+            in_dz = e_a_norm <= eps
         K_z, K_r, K_i, projecting = st.K_z, st.K_r, st.K_i, False
         if cfg.adaptation_enabled and not in_dz:
             s_e = float(e_a @ d.PB) * d.sgn_lambda
-            kz_dot = g_z * s_e * (z * self._mask) / m2
+            kz_dot = g_z * s_e * (z_a * self._mask) / m2
             if cfg.modification != 'none':
                 kz_dot = kz_dot - self._leak(g_z, s_e, m) * st.K_z
             K_z, projecting = euler_step(st.K_z, kz_dot, dt_s, cfg.kz_max, cfg.eps_p)
             if self.uses_kr:
-                kr_dot = -g_r * s_e * r / m2
+                kr_dot = -g_r * s_e * r_a / m2
                 if cfg.modification != 'none':
                     kr_dot = kr_dot - self._leak(g_r, s_e, m) * st.K_r
                 K_r_v, p_r = euler_step(np.array([st.K_r]), np.array([kr_dot]), dt_s, cfg.kr_max,
@@ -215,7 +215,7 @@ class AdaptiveLaw:
                          in_deadzone=in_dz, projecting=projecting, K_i=st.K_i, m=m)
         x_i = st.x_i + dt_s * (float(x[0]) - r) if self.uses_ki else 0.0
         self.state = MracState(K_z=K_z, K_r=K_r, z_m=Ad @ st.z_m + Bd * r, K_i=K_i, x_i=x_i,
-                               e_f=e_f)
+                               filt=filt)
         return out
 
 

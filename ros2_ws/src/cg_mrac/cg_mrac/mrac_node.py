@@ -8,19 +8,18 @@ K_z and K_r; ``~/set_adaptation`` (std_srvs/SetBool) sets ``adaptation_enabled``
 """
 from __future__ import annotations
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool, Trigger
-
 from cg_mrac.laws import make_law
 from cg_mrac.mrac_node_settings import MracNodeSettings
 from cg_mrac.settings import MracSettings
 from cg_plant.controller_node import ControllerNode
-from cg_plant.ros_messages import VectorWriter, diagnostic_array
+from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run
 from cg_plant.ros_params import SettingsParameters
+from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
 
 __all__ = ['MracNode', 'main']
 
@@ -78,7 +77,7 @@ class MracNode(ControllerNode):
         return response
 
     def status_values(self) -> list[tuple[str, object]]:
-        """The gains and the adaptation state in the status."""
+        """Add the gains and the adaptation state to the status."""
         st = self.law.state
         return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
                 ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r)),

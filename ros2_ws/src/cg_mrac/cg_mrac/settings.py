@@ -49,10 +49,10 @@ class MracSettings:
     sigma: float = setting(0.0, 'Leakage gain: each gain rate gets -gamma sigma K (sigma) or '
                            '-gamma sigma |s_e| K / m (e), s_e = e^T P B_z', lo=0.0, hi=1.0e3)
 
-    e_filter_tau_s: float = setting(0.0, 'Adaptation error filter: the dead zone and the '
-                                    'update use e low-passed (first order, this time constant, '
-                                    'one sample delayed); 0 uses e itself', unit='s', lo=0.0,
-                                    hi=10.0)
+    adapt_filter_tau_s: float = setting(0.0, 'Adaptation signal filter: the dead zone, m and '
+                                        'the update use e, z and r low-passed (first order, '
+                                        'this time constant); 0: unfiltered', unit='s', lo=0.0,
+                                        hi=10.0)
 
     def __post_init__(self) -> None:
         validate_settings(self)

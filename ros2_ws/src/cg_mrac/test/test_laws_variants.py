@@ -109,8 +109,8 @@ def test_normalised_update_is_the_lyapunov_rate_divided_by_m_squared():
 
 
 @settings(max_examples=15, deadline=None)
-@given(scale=st.floats(1e-2, 1e2), law_name=st.sampled_from(['normalised', 'normalised_alpha',
-                                                               'normalised_integral']))
+@given(scale=st.floats(1e-2, 1e2),
+       law_name=st.sampled_from(['normalised', 'normalised_alpha', 'normalised_integral']))
 def test_normalised_laws_are_scale_invariant(scale, law_name):
     """Inputs and m0 scaled by c: the same gains and dead-zone decisions, u_ad scaled by c."""
     cfg = MracSettings(gamma_n=5.0, epsilon_n=0.3, m0=0.002)
@@ -157,9 +157,8 @@ def test_modifications_add_leakage_towards_zero(kind):
     s_e = float(z @ DESIGN.PB)
     leak = 10.0 * 2.0 * (1.0 if kind == 'sigma' else abs(s_e))
     law.step(x, r, dt)
-    np.testing.assert_allclose(law.state.K_z, [0.4, -0.2] + dt * (10.0 * s_e * z
-                                                                 - leak * np.array([0.4, -0.2])),
-                               rtol=1e-12)
+    K0 = np.array([0.4, -0.2])
+    np.testing.assert_allclose(law.state.K_z, K0 + dt * (10.0 * s_e * z - leak * K0), rtol=1e-12)
     assert law.state.K_r == pytest.approx(0.3 + dt * (-10.0 * s_e * r - leak * 0.3), rel=1e-12)
 
 
@@ -179,8 +178,10 @@ def test_sigma_modification_bounds_the_drift_of_a_persistent_bias():
 
 @pytest.mark.parametrize('name', ['normalised'])
 def test_gains_reach_model_matching_values_in_the_matched_case(name):
-    """Aft c.g. with B's force row zeroed: matching holds; the residual of the matching
-    conditions A_z - B_z K_z* = A_m at the adapted gains is small for both laws."""
+    """Aft c.g. with B's force row zeroed satisfies the matching conditions.
+
+    The residual A_z - B_z K_z - A_m at the adapted gains falls to a tenth of its initial value.
+    """
     bl = design_baseline()
     cfg = MracSettings(gamma_z=400.0, gamma_r=400.0, gamma_n=30.0, epsilon=0.0, epsilon_n=0.0,
                        kz_max=5, kr_max=5, m0=0.001)

@@ -8,16 +8,15 @@ goes on.
 """
 from __future__ import annotations
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
 from cg_plant.node_settings import SampleTimeSettings
-from cg_plant.ros_messages import MessageError, diagnostic_array, read_vector, stamp_to_ns
+from cg_plant.ros_messages import diagnostic_array, MessageError, read_vector, stamp_to_ns
 from cg_plant.ros_node import publisher_qos, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from cg_plant.sample_pairing import SamplePairing
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 __all__ = ['ControllerNode']
 

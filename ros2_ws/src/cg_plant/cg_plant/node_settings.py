@@ -52,7 +52,7 @@ class PlantNodeSettings:
         validate_settings(self)
 
     def extra_nodes(self) -> tuple[str, ...]:
-        """The node names listed in ``wait_for``."""
+        """Return the node names listed in ``wait_for``."""
         return tuple(n.strip() for n in self.wait_for.split(',') if n.strip())
 
 

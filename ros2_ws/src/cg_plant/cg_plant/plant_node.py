@@ -17,20 +17,19 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
+from cg_plant.interfaces import NODE_NAMES
+from cg_plant.node_settings import PlantNodeSettings
+from cg_plant.plant_settings import PlantSettings
+from cg_plant.ros_messages import (diagnostic_array, MessageError, ns_to_stamp, read_vector,
+                                   stamp_to_ns, VectorWriter)
+from cg_plant.ros_node import publisher_qos, run, subscriber_qos
+from cg_plant.ros_params import SettingsParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-
-from cg_plant.interfaces import NODE_NAMES
-from cg_plant.node_settings import PlantNodeSettings
-from cg_plant.plant_settings import PlantSettings
-from cg_plant.ros_messages import (MessageError, VectorWriter, diagnostic_array, ns_to_stamp,
-                                   read_vector, stamp_to_ns)
-from cg_plant.ros_node import publisher_qos, run, subscriber_qos
-from cg_plant.ros_params import SettingsParameters
 
 __all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'PlantNode', 'main']
 
@@ -40,13 +39,33 @@ WATCHDOG_PERIOD_S = 0.02
 
 
 class LatencyStats:
-    """Step-to-control latency samples (s) and missed deadlines of the real-time mode."""
+    """Step-to-control latency samples (s) and missed deadlines of the real-time mode.
+
+    Latency of step k: from publishing y_k to the arrival of the last of u_bl_k, u_ad_k (late
+    arrivals included). A deadline is missed when they are not both in by the next tick.
+    """
 
     def __init__(self) -> None:
         self.samples: list[float] = []
         self.missed = 0
         self.ticks = 0
         self.max_tick_late_s = 0.0
+        self._pending: dict[int, list] = {}  # stamp -> [publish wall time, inputs still due]
+
+    def published(self, t_ns: int, wall: float, inputs: int) -> None:
+        """Note that y stamped ``t_ns`` went out at ``wall`` and ``inputs`` answers are due."""
+        self._pending[t_ns] = [wall, inputs]
+        if len(self._pending) > 1000:
+            self._pending.pop(next(iter(self._pending)))
+
+    def answered(self, t_ns: int, wall: float) -> None:
+        """One input stamped ``t_ns`` arrived at ``wall``."""
+        entry = self._pending.get(t_ns)
+        if entry is not None:
+            entry[1] -= 1
+            if entry[1] <= 0:
+                self.samples.append(wall - entry[0])
+                del self._pending[t_ns]
 
     def summary(self) -> list[tuple[str, object]]:
         """Key/values in microseconds (mean, p50, p99, max) plus the deadline counts."""
@@ -111,12 +130,12 @@ class PlantNode(Node):
     # ---- time and start-up -------------------------------------------------------------
     @property
     def k(self) -> int:
-        """Current step index."""
+        """Return the current step index."""
         return self.plant.k
 
     @property
     def t_ns(self) -> int:
-        """Simulation time of the current step (ns)."""
+        """Return the simulation time of the current step (ns)."""
         return self.plant.k * self.dt_ns
 
     def _expected_nodes(self) -> set[str]:
@@ -160,6 +179,8 @@ class PlantNode(Node):
         value = self._read('/baseline/output', msg, self._good_bl)
         self._good_bl = value
         self._bl_seen = time.monotonic()
+        if self.realtime:
+            self.latency.answered(t_ns, self._bl_seen)
         if self._started and t_ns == self.t_ns and self._u_bl is None:
             self._u_bl = value
             self._bl_wall = time.monotonic()
@@ -170,6 +191,8 @@ class PlantNode(Node):
         value = self._read('/mrac/output', msg, self._good_ad)
         self._good_ad = value
         self._ad_seen = time.monotonic()
+        if self.realtime:
+            self.latency.answered(t_ns, self._ad_seen)
         if self._mrac == 'lost':
             self._mrac = 'ok'
             self._report(DiagnosticStatus.OK, 'mrac back: u_ad applied again')
@@ -186,6 +209,8 @@ class PlantNode(Node):
         self._pub_clock.publish(self._clock_msg)
         self._state_wall = time.monotonic()
         self._pub_state.publish(self._state.fill(self.t_ns, y))
+        if self.realtime:
+            self.latency.published(self.t_ns, self._state_wall, 1 + (self._mrac == 'ok'))
 
     def _inputs_in(self) -> bool:
         return self._u_bl is not None and (self._mrac != 'ok' or self._u_ad is not None)
@@ -218,10 +243,7 @@ class PlantNode(Node):
         now = time.monotonic()
         lat.max_tick_late_s = max(lat.max_tick_late_s,
                                   now - (self._run_wall0 + lat.ticks * self._period_s))
-        if self._inputs_in():
-            waits = [self._bl_wall] + ([self._ad_wall] if self._mrac == 'ok' else [])
-            lat.samples.append(max(waits) - self._state_wall)
-        else:
+        if not self._inputs_in():
             lat.missed += 1
         self._advance(self._good_bl, self._good_ad)
 
@@ -318,8 +340,11 @@ class PlantNode(Node):
 
     # ---- live parameters --------------------------------------------------------------
     def _on_plant_change(self, settings: PlantSettings, changed: frozenset) -> None:
-        """c.g. schedule and elevator limit act from the next step; a noise change restarts the
-        noise sequence from ``seed``."""
+        """Apply live plant settings from the next step.
+
+        c.g. schedule and elevator limit are swapped in; a noise change rebuilds the plant at
+        the same state, restarting the noise sequence from ``seed``.
+        """
         if changed & {'noise_alpha_rad', 'noise_q_rad_s'}:
             new = settings.make_plant()
             new.x, new.k = self.plant.x.copy(), self.plant.k

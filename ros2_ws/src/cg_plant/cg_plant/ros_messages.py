@@ -10,13 +10,12 @@ from __future__ import annotations
 import math
 from typing import Iterable, Sequence
 
-import numpy as np
 from builtin_interfaces.msg import Time
+from cg_plant.interfaces import FIELDS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
-
-from cg_plant.interfaces import FIELDS
 
 __all__ = ['MessageError', 'VectorWriter', 'diagnostic_array', 'ns_to_stamp', 'read_vector',
            'stamp_to_ns']
@@ -61,11 +60,12 @@ class VectorWriter:
 
 
 def read_vector(topic: str, msg: JointState) -> np.ndarray:
-    """The values of a named-vector JointState on ``topic``; raise MessageError if malformed.
+    """Return the values of a named-vector JointState on ``topic``; raise if malformed.
 
     Returns
     -------
     numpy.ndarray, shape (len(FIELDS[topic]),)
+
     """
     fields = FIELDS[topic]
     values = msg.position
@@ -89,7 +89,7 @@ def _text(value: object) -> str:
 def diagnostic_array(t_ns: int, name: str, level: bytes, message: str,
                      values: Iterable[tuple[str, object]] = (),
                      hardware_id: str = 'cg_mrac') -> DiagnosticArray:
-    """A DiagnosticArray with one status; ``level`` is DiagnosticStatus.OK / WARN / ERROR."""
+    """Build a DiagnosticArray with one status (``level``: DiagnosticStatus.OK/WARN/ERROR)."""
     status = DiagnosticStatus(level=level, name=name, message=message,
                               hardware_id=hardware_id,
                               values=[KeyValue(key=k, value=_text(v)) for k, v in values])

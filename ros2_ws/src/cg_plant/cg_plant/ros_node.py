@@ -3,7 +3,8 @@
 ``run(make_node)`` creates the node, spins it until it finishes (``node.exit_code`` set) or
 SIGINT/SIGTERM arrives, and shuts down without a traceback: the signals set a flag checked
 between callbacks, so no callback is cut off half-way and the context stays valid until the
-node has logged its summary and been destroyed. A node whose parameters are bad exits with code 2 and a one-line
+node has logged its summary and been destroyed. A node whose parameters are bad exits with
+code 2 and a one-line
 error naming the parameter.
 """
 from __future__ import annotations
@@ -13,6 +14,8 @@ import signal
 import sys
 from typing import Callable
 
+from cg_plant.errors import ParameterError
+from cg_plant.interfaces import QOS
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
@@ -20,9 +23,6 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-
-from cg_plant.errors import ParameterError
-from cg_plant.interfaces import QOS
 
 __all__ = ['EXIT_BAD_PARAMETERS', 'publisher_qos', 'run', 'subscriber_qos']
 
@@ -40,20 +40,23 @@ def _profile(reliability: str, durability: str, depth: int) -> QoSProfile:
 
 
 def publisher_qos(topic: str) -> QoSProfile:
-    """The QoS every publisher of ``topic`` uses (``interfaces.QOS``)."""
+    """Return the QoS every publisher of ``topic`` uses (``interfaces.QOS``)."""
     return _profile(*QOS[topic])
 
 
 def subscriber_qos(topic: str, *, history: bool = True) -> QoSProfile:
-    """QoS for a subscriber of ``topic``; ``history=False`` asks for no late-joiner history."""
+    """Return the QoS of a subscriber of ``topic`` (``history=False``: no late history)."""
     reliability, durability, depth = QOS[topic]
     return _profile(reliability, durability if history else 'volatile', depth)
 
 
 def make_executor() -> Executor:
-    """The executor of the graph's nodes: ``CG_MRAC_EXECUTOR=events`` picks rclpy's
-    EventsExecutor (C++ event queue, much less overhead per message), else single-threaded."""
-    if os.environ.get('CG_MRAC_EXECUTOR', 'events') == 'events':
+    """Return the executor of the graph's nodes.
+
+    rclpy's EventsExecutor (C++ event queue, much less overhead per message) unless
+    ``CG_MRAC_EXECUTOR=single`` asks for the SingleThreadedExecutor.
+    """
+    if os.environ.get('CG_MRAC_EXECUTOR', 'events') != 'single':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     return SingleThreadedExecutor()

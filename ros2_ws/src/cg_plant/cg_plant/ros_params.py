@@ -11,13 +11,12 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable, Iterable
 
+from cg_plant.errors import ParameterError
+from cg_plant.settings import setting_specs, SettingSpec, with_changes
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from cg_plant.errors import ParameterError
-from cg_plant.settings import SettingSpec, setting_specs, with_changes
 
 __all__ = ['SettingsParameters', 'descriptor_for', 'parameter_type_for']
 
@@ -29,7 +28,7 @@ def _default_of(f: dataclasses.Field) -> Any:
 
 
 def parameter_type_for(default: Any) -> int:
-    """The ROS ParameterType of a settings field with this default value."""
+    """Return the ROS ParameterType of a settings field with this default value."""
     if isinstance(default, bool):
         return ParameterType.PARAMETER_BOOL
     if isinstance(default, int):
@@ -44,7 +43,7 @@ def parameter_type_for(default: Any) -> int:
 
 
 def descriptor_for(name: str, spec: SettingSpec, default: Any) -> ParameterDescriptor:
-    """A ParameterDescriptor carrying the spec's description, unit, range and read-only flag."""
+    """Build a ParameterDescriptor from the spec: description + unit, range, read-only."""
     kind = parameter_type_for(default)
     text = spec.description + (f' [{spec.unit}]' if spec.unit else '')
     constraints = []
@@ -70,7 +69,7 @@ def descriptor_for(name: str, spec: SettingSpec, default: Any) -> ParameterDescr
 
 
 def _to_setting(value: Any, default: Any) -> Any:
-    """A ROS parameter value in the settings field's Python type (arrays -> tuple)."""
+    """Convert a ROS parameter value to the settings field's Python type (arrays: tuple)."""
     if isinstance(default, tuple) and not isinstance(value, (str, bytes)):
         try:
             return tuple(value)
@@ -98,6 +97,7 @@ class SettingsParameters:
     ------
     ParameterError
         If the overrides are individually valid but inconsistent together (message says why).
+
     """
 
     def __init__(self, node: Node, settings: Any, on_change: OnChange | None = None) -> None:
@@ -122,7 +122,7 @@ class SettingsParameters:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """The parameter names this object owns."""
+        """Return the parameter names this object owns."""
         return tuple(self._fields)
 
     def _changes(self, params: Iterable[Parameter]) -> dict[str, Any]:

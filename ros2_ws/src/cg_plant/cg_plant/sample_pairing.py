@@ -49,5 +49,5 @@ class SamplePairing:
 
     @property
     def waiting(self) -> int:
-        """Number of states waiting for their reference."""
+        """Return the number of states waiting for their reference."""
         return len(self._y)
