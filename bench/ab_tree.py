@@ -3,8 +3,9 @@
 Each tree is a copy of ``ros2_ws/src`` (e.g. ``cp -r ros2_ws/src /tmp/a; cp -r ros2_ws/src
 /tmp/b; patch -d /tmp/b -p3 < bench/proposals/01-x.patch``); a run puts the tree's package
 directories first on PYTHONPATH, so the installed entry points import that tree's modules.
-Runs alternate A, B, A, B, ... so that the machine's load drifts over both alike; the ratio is
-median(B) / median(A).
+Runs alternate A, B, A, B, ... so that the machine's load drifts over both alike; each ratio is
+median(B) / median(A), per figure (steps/s and CPU ms per step, the latter less disturbed by
+the load of other processes).
 
     ./run.sh exec python bench/ab_tree.py /tmp/a /tmp/b --bench lockstep-rec --rounds 3
 """
@@ -31,15 +32,17 @@ def with_tree(tree: str) -> None:
     os.environ['PYTHONPATH'] = os.pathsep.join([os.path.join(tree, p) for p in PACKAGES] + base)
 
 
-def _lockstep(record: bool, seconds: float) -> float:
+def _lockstep(record: bool, seconds: float) -> dict[str, float]:
     res = bench_lockstep.lockstep(seconds, record)
     if res['code'] != 0 or (record and res.get('lost')):
         print(f'  run failed or lost messages: {res}', file=sys.stderr)
-    return res['steps_per_s']
+    return {'steps_per_s': res['steps_per_s'], 'cpu_ms_per_step': res['cpu_ms_per_step']}
 
 
-def _realtime_p99(seconds: float) -> float:
-    return bench_realtime.realtime(1000.0, seconds)['p99_us']
+def _realtime_p99(seconds: float) -> dict[str, float]:
+    res = bench_realtime.realtime(1000.0, seconds)
+    return {'p99_us': res['p99_us'], 'p50_us': res['p50_us'],
+            'missed_pct': 100 * res['missed_share']}
 
 
 BENCHES = {
@@ -59,18 +62,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--seconds', type=float, default=10.0, help='simulated seconds per run')
     a = p.parse_args(argv)
     original = os.environ.get('PYTHONPATH', '')
-    got: dict[str, list[float]] = {'A': [], 'B': []}
+    got: dict[str, list[dict[str, float]]] = {'A': [], 'B': []}
     for i in range(a.rounds):
         for label, tree in (('A', a.tree_a), ('B', a.tree_b)):
             os.environ['PYTHONPATH'] = original
             with_tree(tree)
             value = BENCHES[a.bench](a.seconds)
             got[label].append(value)
-            print(f'round {i + 1} {label} ({tree}): {value:.1f}', file=sys.stderr, flush=True)
+            print(f'round {i + 1} {label} ({tree}): {value}', file=sys.stderr, flush=True)
     os.environ['PYTHONPATH'] = original
-    ma, mb = statistics.median(got['A']), statistics.median(got['B'])
-    print(json.dumps({'bench': a.bench, 'A': got['A'], 'B': got['B'], 'median_A': ma,
-                      'median_B': mb, 'ratio_B_over_A': mb / ma if ma else None}))
+    summary = {'bench': a.bench, 'runs': got}
+    for key in got['A'][0]:
+        ma = statistics.median(r[key] for r in got['A'])
+        mb = statistics.median(r[key] for r in got['B'])
+        summary[key] = {'median_A': ma, 'median_B': mb, 'ratio_B_over_A': mb / ma if ma else None}
+    print(json.dumps(summary))
     return 0
 
 

@@ -37,7 +37,7 @@ TARGET_RATIO = 10.0  # analyse at most 10x slower than merely reading the bag (o
 
 
 def _columns(res) -> dict[str, np.ndarray]:
-    """JointState field name -> its time history in a SimResult (zeros when not simulated)."""
+    """Map each JointState field name to its time history in a SimResult (zeros if absent)."""
     n = len(res)
     zeros = np.zeros(n)
     return {'alpha': res.y_alpha, 'q': res.y_q, 'u': res.u, 'u_bl': res.u_bl, 'u_ad': res.u_ad,
@@ -50,7 +50,7 @@ def _columns(res) -> dict[str, np.ndarray]:
 
 
 def make_bag(messages: int = 1_000_000) -> tuple[Path, float]:
-    """The cached bag of ``messages`` messages (made on first use); (path, seconds to make)."""
+    """Return the cached bag of ``messages`` messages (made on first use) and seconds to make."""
     bag = CACHE / f'bag_{messages}'
     if (bag / 'metadata.yaml').is_file():
         return bag, math.nan
@@ -92,7 +92,7 @@ def make_bag(messages: int = 1_000_000) -> tuple[Path, float]:
     return bag, time.perf_counter() - t0
 
 
-_READ_SNIPPET = '''
+_READ_SNIPPET = """
 import sys, time
 t0 = time.perf_counter()
 from rosbags.highlevel import AnyReader
@@ -101,7 +101,7 @@ with AnyReader([__import__("pathlib").Path(sys.argv[1])]) as r:
     for _c, _t, _raw in r.messages():
         n += 1
 print(n, time.perf_counter() - t0)
-'''
+"""
 
 
 def time_rosbags_read(bag: Path) -> tuple[float, int]:

@@ -15,12 +15,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import Optional
 
 from benchlib import Row, print_table
-from graphrun import cleanup, run_graph_bench
+from graphrun import CpuSampler, cleanup, run_graph_bench
 import ref_simulator
 
 __all__ = ['PER_STEP_TOPICS', 'bag_counts', 'rows']
@@ -45,12 +46,24 @@ def lockstep(duration_s: float, record: bool, extra_env: Optional[dict] = None,
              sets: tuple[str, ...] = ()) -> dict:
     """One lock-step run; returns steps/s, exit code and (with ``record``) the lost counts."""
     bag = Path(tempfile.mkdtemp(prefix='cg_bench_bag_')) / 'bag' if record else None
-    run = run_graph_bench(mode='lockstep', duration_s=duration_s, record=bag,
-                          timeout_s=120 + duration_s * 20, extra_env=extra_env, sets=sets)
+    retried = 0
+    while True:
+        cpu = CpuSampler(5 if record else 4)
+        run = run_graph_bench(mode='lockstep', duration_s=duration_s, record=bag,
+                              timeout_s=120 + duration_s * 20, extra_env=extra_env, sets=sets,
+                              on_running=cpu, poll_s=0.5)
+        # the supervisor's wait for the recorder's 'ready' status sometimes times out on a
+        # loaded machine (exit 1 before step 0): that is a start-up failure, not a result
+        if run.code == 0 or run.summary or retried >= 2:
+            break
+        retried += 1
+        print(f'  lock-step run did not start (exit {run.code}); retrying', file=sys.stderr)
     n = int(round(duration_s / 1e-3))
     out = {'code': run.code, 'steps_per_s': float(run.summary.get('steps_per_s', math.nan)),
            'steps': int(run.summary.get('step', 0)), 'n_steps': n, 'wall_s': run.wall_s,
-           'log_dir': str(run.log_dir)}
+           'log_dir': str(run.log_dir), 'retried': retried, 'cores': cpu.cores(),
+           'cpu_by_node': cpu.per_node()}
+    out['cpu_ms_per_step'] = 1e3 * out['cores'] / out['steps_per_s']
     if bag is not None:
         try:
             counts = bag_counts(bag)
@@ -72,18 +85,28 @@ def rows(quick: bool = False, duration_s: Optional[float] = None, plain: bool = 
     rec = lockstep(d, True, extra_env)
     note = (f"exit {rec['code']}, {rec['steps']}/{rec['n_steps']} steps, lost {rec.get('lost')}"
             f", {rec['steps_per_s'] * 1e-3:.2f}x real time")
+    if rec['retried']:
+        note += f", {rec['retried']} start-up retries"
+
     if rec.get('bag_error'):
         note += f", bag: {rec['bag_error'][:60]}"
     ok = rec['code'] == 0 and rec.get('lost') == 0 and rec['steps_per_s'] >= TARGET_STEPS_PER_S
+    nodes = ', '.join(f'{n} {1e3 * c / rec["steps_per_s"]:.2f}'
+                      for n, c in sorted(rec['cpu_by_node'].items()))
     out = [Row('lock-step graph + recorder, dt 1 ms (steps/s)', rec['steps_per_s'],
                'simulate() in-process', sim['rate'], f'>= {TARGET_STEPS_PER_S:,.0f}, 0 lost',
-               ok, note)]
+               ok, note),
+           Row('lock-step graph + recorder: CPU per step, all nodes (ms)',
+               rec['cpu_ms_per_step'], 'simulate() wall time per step (ms)', 1e3 / sim['rate'],
+               f'<= {2e3 / TARGET_STEPS_PER_S:.2f} (2 cores at 3,000 steps/s)',
+               rec['cpu_ms_per_step'] <= 2e3 / TARGET_STEPS_PER_S, nodes)]
     if plain:
         bare = lockstep(d, False, extra_env)
         out.append(Row('lock-step graph, no recorder (steps/s)', bare['steps_per_s'],
                        'simulate() in-process', sim['rate'], f'>= {TARGET_STEPS_PER_S:,.0f}',
                        bare['code'] == 0 and bare['steps_per_s'] >= TARGET_STEPS_PER_S,
-                       f"exit {bare['code']}, {bare['steps_per_s'] * 1e-3:.2f}x real time"))
+                       f"exit {bare['code']}, {bare['steps_per_s'] * 1e-3:.2f}x real time, "
+                       f"CPU {bare['cpu_ms_per_step']:.2f} ms/step"))
     return out
 
 
@@ -93,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument('--duration-s', type=float, default=20.0, help='simulated seconds per run')
     p.add_argument('--no-plain', action='store_true', help='skip the run without recorder')
     p.add_argument('--executor', choices=('events', 'single'),
-                   help='CG_MRAC_EXECUTOR for the nodes (default: the nodes\' own default)')
+                   help="CG_MRAC_EXECUTOR for the nodes (default: the nodes' own default)")
     a = p.parse_args(argv)
     env = {'CG_MRAC_EXECUTOR': a.executor} if a.executor else None
     print_table(rows(duration_s=a.duration_s, plain=not a.no_plain, extra_env=env))

@@ -92,7 +92,7 @@ class Row:
 
     @property
     def ratio(self) -> float:
-        """value / ref_value (nan when there is no reference)."""
+        """Return value / ref_value (nan when there is no reference)."""
         if not self.ref_value or math.isnan(self.ref_value) or math.isnan(self.value):
             return math.nan
         return self.value / self.ref_value
@@ -138,7 +138,7 @@ def print_table(rows: Sequence[Row], file=None) -> str:
 
 
 def percentile(values: Sequence[float], q: float) -> float:
-    """The q-th percentile (0..100) by linear interpolation; nan for no values."""
+    """Return the q-th percentile (0..100) by linear interpolation; nan when empty."""
     if not values:
         return math.nan
     xs = sorted(values)
@@ -149,7 +149,7 @@ def percentile(values: Sequence[float], q: float) -> float:
 
 
 def rss_kb(pid: int) -> tuple[int, int]:
-    """(current RSS, peak RSS) of process ``pid`` in KiB from /proc (0, 0 when it is gone)."""
+    """Return (current RSS, peak RSS) of process ``pid`` in KiB from /proc (0, 0 if gone)."""
     try:
         with open(f'/proc/{pid}/status') as fh:
             text = fh.read()

@@ -22,7 +22,68 @@ from typing import Callable, Optional, Sequence
 
 from benchlib import ros_env
 
-__all__ = ['GraphRun', 'parse_summary', 'run_graph_bench']
+__all__ = ['CpuSampler', 'GraphRun', 'cleanup', 'parse_summary', 'process_cpu_s',
+           'run_graph_bench']
+
+_CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+
+def process_cpu_s(pid: int) -> float:
+    """Return the user + system CPU seconds of process ``pid`` (nan when it is gone)."""
+    try:
+        with open(f'/proc/{pid}/stat') as fh:
+            fields = fh.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return float('nan')
+    return (int(fields[11]) + int(fields[12])) / _CLK_TCK
+
+
+class CpuSampler:
+    """``on_running`` callback: CPU seconds of every node over the steady part of a run.
+
+    ``cores()`` is the CPU the nodes used together per wall second between the first sample
+    taken ``warmup_s`` after all ``expect`` nodes started and the last sample; divided by the
+    plant's steps/s it gives the CPU time per step, a figure the machine's load disturbs far
+    less than steps/s.
+    """
+
+    def __init__(self, expect: int, warmup_s: float = 6.0) -> None:
+        """Sample once ``expect`` nodes run, from ``warmup_s`` after that."""
+        self.expect = expect
+        self.warmup_s = warmup_s
+        self._t_all = None
+        self.first: tuple[float, dict[str, float]] | None = None
+        self.last: tuple[float, dict[str, float]] | None = None
+
+    def __call__(self, pids: dict[str, int]) -> None:
+        """Take one sample of every node's CPU seconds."""
+        now = time.monotonic()
+        if len(pids) < self.expect:
+            return
+        if self._t_all is None:
+            self._t_all = now
+        if now - self._t_all < self.warmup_s:
+            return
+        cpu = {name: process_cpu_s(pid) for name, pid in pids.items()}
+        if any(v != v for v in cpu.values()):  # a node is gone: the run is ending
+            return
+        if self.first is None:
+            self.first = (now, cpu)
+        else:
+            self.last = (now, cpu)
+
+    def per_node(self) -> dict[str, float]:
+        """Node -> CPU seconds per wall second over the sampled window (empty if too short)."""
+        if self.first is None or self.last is None or self.last[0] - self.first[0] < 1.0:
+            return {}
+        dt = self.last[0] - self.first[0]
+        return {n: (self.last[1][n] - self.first[1][n]) / dt for n in self.first[1]}
+
+    def cores(self) -> float:
+        """CPU seconds per wall second of all nodes together (nan if not measured)."""
+        nodes = self.per_node()
+        return sum(nodes.values()) if nodes else float('nan')
+
 
 _STARTED = re.compile(r'started (\w+) \(pid (\d+)\)')
 

@@ -25,11 +25,12 @@ import sys
 import time
 
 from benchlib import Row, percentile, ros_env, spawn, stop, wait_json
+from graphrun import process_cpu_s
 
 __all__ = ['measure', 'rows', 'shutdown_check']
 
 #: single: SingleThreadedExecutor.spin(); events: EventsExecutor.spin(); events_once: a loop of
-#: EventsExecutor.spin_once(timeout_sec=0.1) (spin() delivers nothing here, see docs/benchmarks.md).
+#: EventsExecutor.spin_once(timeout_sec=0.1) (spin() delivers nothing here: docs/benchmarks.md).
 EXECUTORS = ('single', 'events', 'events_once')
 
 
@@ -135,12 +136,14 @@ def _plant(steps: int, warmup: int, kind: str) -> None:
             st['lat'].append(now - st['t_pub'])
         if st['k'] == warmup:
             st['t0'] = st['t_pub']
+            st['cpu0'] = time.process_time()
         st['k'] += 1
         if st['k'] >= warmup + steps:
             st['done'] = True
             wall = now - st['t0']
             lat = st['lat']
             print(json.dumps({'steps': steps, 'wall_s': wall, 'rate': steps / wall,
+                              'plant_cpu_s': time.process_time() - st['cpu0'],
                               'p50_us': percentile(lat, 50) * 1e6,
                               'p99_us': percentile(lat, 99) * 1e6,
                               'max_us': max(lat) * 1e6}), flush=True)
@@ -186,9 +189,15 @@ def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
     try:
         for c in ctrls:
             wait_json(c, 30.0)
+        time.sleep(0.5)
+        cpu0 = [process_cpu_s(c.pid) for c in ctrls]
         plant = spawn([sys.executable, me, '--role', 'plant', '--steps', str(steps),
                        '--warmup', str(warmup), '--executor', executor], env)
         result = wait_json(plant, timeout_s)
+        ctrl_cpu = sum(process_cpu_s(c.pid) - c0 for c, c0 in zip(ctrls, cpu0))
+        # controllers' CPU includes the warm-up steps: scale to the timed steps
+        ctrl_cpu *= steps / (steps + warmup)
+        result['cpu_ms_per_step'] = 1e3 * (ctrl_cpu + result['plant_cpu_s']) / steps
         plant.wait(timeout=10)
     finally:
         took = stop(ctrls, signal.SIGINT, 5.0)
@@ -224,14 +233,16 @@ def rows(quick: bool = False) -> list[Row]:
     steps = 2000 if quick else 10000
     single = measure(steps, 'single')
     out = [Row('ping-pong 3 proc, SingleThreadedExecutor (round trips/s)', single['rate'],
-               note=f"p50 {single['p50_us']:.0f} us, p99 {single['p99_us']:.0f} us")]
+               note=f"p50 {single['p50_us']:.0f} us, p99 {single['p99_us']:.0f} us, "
+               f"CPU {single['cpu_ms_per_step']:.2f} ms/round trip")]
     for kind, label, timeout_s in (('events_once', 'EventsExecutor spin_once loop', 120.0),
                                    ('events', 'EventsExecutor spin()', 20.0)):
         try:
             res = measure(steps, kind, timeout_s=timeout_s)
             out.append(Row(f'ping-pong 3 proc, {label} (round trips/s)', res['rate'],
                            'SingleThreadedExecutor', single['rate'],
-                           note=f"p50 {res['p50_us']:.0f} us, p99 {res['p99_us']:.0f} us"))
+                           note=f"p50 {res['p50_us']:.0f} us, p99 {res['p99_us']:.0f} us, "
+                           f"CPU {res['cpu_ms_per_step']:.2f} ms/round trip"))
         except RuntimeError:
             out.append(Row(f'ping-pong 3 proc, {label} (round trips/s)', 0.0,
                            'SingleThreadedExecutor', single['rate'],

@@ -28,6 +28,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 __all__ = ['PROBE_NAME', 'NodeProcesses', 'Probe', 'simulate_alpha', 'wait_until']
@@ -131,8 +132,10 @@ class Probe:
         self.samples: dict[str, list[tuple[int, tuple[float, ...]]]] = {t: [] for t in topics}
         self.statuses: list[tuple[float, Any]] = []
         self._lock = threading.Lock()
+        # Raw (serialized) samples: cheap to take while the graph runs, decoded on demand.
+        self._raw: dict[str, list[bytes]] = {t: [] for t in topics}
         self._subs = {topic: self.node.create_subscription(
-            JointState, topic, lambda msg, t=topic: self._on_sample(t, msg), _qos())
+            JointState, topic, self._raw[topic].append, _qos(), raw=True)
             for topic in topics}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
         self._executor = EventsExecutor(context=self.context)
@@ -145,10 +148,14 @@ class Probe:
         while not self._stop and self.context.ok():
             self._executor.spin_once(timeout_sec=0.05)
 
-    def _on_sample(self, topic: str, msg: JointState) -> None:
-        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        with self._lock:
-            self.samples[topic].append((t_ns, tuple(msg.position)))
+    def _decode(self, topic: str) -> list[tuple[int, tuple[float, ...]]]:
+        raw = self._raw[topic]
+        new, done = raw[len(self.samples[topic]):], self.samples[topic]
+        for data in new:
+            msg = deserialize_message(data, JointState)
+            done.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                         tuple(msg.position)))
+        return done
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         with self._lock:
@@ -165,14 +172,16 @@ class Probe:
 
     def last_stamp(self, topic: str) -> int:
         """Stamp (ns) of the newest sample on ``topic`` (-1 if none)."""
-        with self._lock:
-            return self.samples[topic][-1][0] if self.samples[topic] else -1
+        raw = self._raw[topic]
+        if not raw:
+            return -1
+        msg = deserialize_message(raw[-1], JointState)
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
     def column(self, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
         """(stamps ns, values) of ``field`` on ``topic``, sorted by stamp."""
         idx = FIELDS[topic].index(field)
-        with self._lock:
-            data = sorted(self.samples[topic])
+        data = sorted(self._decode(topic))
         return (np.array([t for t, _ in data], dtype=np.int64),
                 np.array([v[idx] for _, v in data], dtype=float))
 

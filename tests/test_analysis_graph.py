@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+from mcap.reader import make_reader
 import numpy as np
 import pytest
 from recording_fixtures import graph_bag
@@ -35,6 +36,16 @@ def test_no_message_is_lost_at_the_full_lock_step_rate(graph_run):
     assert run.info.counts['/plant/applied'] == n
     assert run.info.counts['/clock'] == n
     assert run.info.missing == {}
+
+
+def test_log_time_is_simulation_time_in_lock_step(graph_run):
+    bag, scenario = graph_run
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        for _, channel, m in make_reader(f).iter_messages(topics=list(FIELDS) + ['/clock']):
+            # received on the simulation clock: not before the sample's own stamp, and within
+            # a second of simulated time of it (wall-clock ns would be ~1.8e18)
+            assert 0 <= m.log_time - m.publish_time < 10 ** 9, channel.topic
+    assert m.publish_time <= int(scenario.duration_s * 1e9)
 
 
 def test_bag_equals_the_in_process_simulation(graph_run):

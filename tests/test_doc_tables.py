@@ -73,7 +73,7 @@ def test_readme_holds_the_generated_tables() -> None:
 
 def test_check_cli_fails_on_a_stale_readme(tmp_path: Path) -> None:
     stale = tmp_path / 'README.md'
-    text = README.read_text()
+    text = doc_tables.render_readme(README.read_text())
     stale.write_text(text.replace('| `gamma_z` |', '| `gamma_zz` |', 1))
     assert doc_tables.main(['--check', str(stale)]) == 1
     assert doc_tables.main(['--write', str(stale)]) == 0

@@ -122,6 +122,53 @@ def decode_joint_state(data: bytes) -> tuple[int, list[str], np.ndarray]:
     return sec * 1_000_000_000 + nsec, names, pos
 
 
+class _Layout:
+    """
+    Fast path of ``decode_joint_state`` for a topic whose messages all look alike.
+
+    The graph's messages of one topic share frame_id and names, so the bytes between the stamp
+    and the positions repeat: when they match the last fully decoded message, the positions are
+    read at the same offset (one bytes comparison instead of parsing every name).
+    """
+
+    def __init__(self) -> None:
+        self.prefix = b''
+        self.offset = 0
+        self.count = 0
+
+    def decode(self, data: bytes, topic: str, mcap_path: Path) -> tuple[int, np.ndarray]:
+        """Return (stamp ns, positions) of one message; BagError if it is malformed."""
+        off = self.offset
+        if off and len(data) >= off + 8 * self.count and data[12:off] == self.prefix \
+                and data[1] == 1:
+            sec, nsec = struct.unpack_from('<iI', data, 4)
+            pos = np.frombuffer(data, dtype='<f8', count=self.count, offset=off)
+            return sec * 1_000_000_000 + nsec, pos
+        try:
+            t_ns, names, pos = decode_joint_state(data)
+        except (ValueError, struct.error) as err:
+            raise BagError(f'{mcap_path}: undecodable {topic} message: {err}') from err
+        if tuple(names) != FIELDS[topic]:
+            raise BagError(f'{mcap_path}: {topic} holds fields {names}; expected '
+                           f'{list(FIELDS[topic])}')
+        pos_offset = _position_offset(data)
+        self.prefix, self.offset, self.count = data[12:pos_offset], pos_offset, len(pos)
+        return t_ns, pos
+
+
+def _position_offset(data: bytes) -> int:
+    """Byte offset of the first position of a little-endian CDR JointState."""
+    _, off = _string(data, 12)
+    off += -(off - 4) % 4
+    (n,) = struct.unpack_from('<I', data, off)
+    off += 4
+    for _ in range(n):
+        _, off = _string(data, off)
+        off += -(off - 4) % 4
+    off += 4
+    return off + (-(off - 4) % 8)
+
+
 def _parameter_value(value: Any) -> Any:
     kinds = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
              5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
@@ -212,17 +259,12 @@ def read_bag(path: str | Path) -> BagRun:
     info = BagInfo(path=path, mcap_path=mcap_path, closed_cleanly=False)
     vectors: dict[str, dict[int, np.ndarray]] = {t: {} for t in FIELDS}
     params: dict[str, dict[str, Any]] = {}
+    layouts = {t: _Layout() for t in FIELDS}
     typestore = None
     try:
         for topic, type_name, _, data in _read_records(mcap_path, info):
             if topic in vectors:
-                try:
-                    t_ns, names, pos = decode_joint_state(data)
-                except (ValueError, struct.error) as err:
-                    raise BagError(f'{mcap_path}: undecodable {topic} message: {err}') from err
-                if tuple(names) != FIELDS[topic]:
-                    raise BagError(f'{mcap_path}: {topic} holds fields {names}; expected '
-                                   f'{list(FIELDS[topic])}')
+                t_ns, pos = layouts[topic].decode(data, topic, mcap_path)
                 vectors[topic][t_ns] = pos
             elif topic == '/parameter_events':
                 typestore = typestore or get_typestore(Stores.ROS2_JAZZY)

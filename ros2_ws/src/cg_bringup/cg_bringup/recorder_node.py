@@ -8,8 +8,9 @@ every topic of ``cg_plant.interfaces.TOPICS`` plus /parameter_events and /diagno
 much), ``queue_depth`` (10000: reader history per topic), ``status_period_s`` (1.0).
 
 Each message: log time = receive time on the node clock (with use_sim_time: simulation time,
-never earlier than the newest stamp taken, so log time >= publish time), publish time = its
-header / leading Time stamp when the type has one, else the receive time.
+at least the newest /clock taken, and for the graph's sample topics never before the sample's
+own stamp), publish time = its header / leading Time stamp when the type has one, else the
+receive time.
 Subscriptions request the QoS the publishers offer (reliable unless a publisher offers best
 effort; transient local if all do), as rosbag2 does; before a publisher exists, what the graph's
 publishers offer (``cg_plant.interfaces.QOS``: transient local for the data topics, so samples
@@ -30,7 +31,7 @@ import time
 
 from cg_bringup.bag_writer import BagWriter, OfferedQos
 from cg_bringup.msg_definition import stamp_from_cdr
-from cg_plant.interfaces import QOS, TOPICS
+from cg_plant.interfaces import FIELDS, QOS, TOPICS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -40,11 +41,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['EXTRA_TOPICS', 'Recorder', 'default_topics', 'main', 'message_class']
+__all__ = ['EXTRA_TOPICS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main', 'message_class']
 
 #: Recorded by default besides the graph's own topics.
 EXTRA_TOPICS = {'/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
                 '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+
+
+#: Topics whose stamps are simulation time t_k in the graph.
+SIM_STAMPED = frozenset(FIELDS) | {'/clock'}
 
 
 def default_topics() -> dict[str, str]:
@@ -230,14 +235,16 @@ class Recorder(Node):
                         next((h for h in hashes if h.startswith('RIHS')), None))
         now_ns = self._clock.now().nanoseconds
         stamp = stamp_from_cdr(data) if w.is_stamped(topic) else None
-        if self._sim_time:
+        if self._sim_time and stamp is not None:
             # The node clock follows /clock through the executor, behind the messages this node
-            # takes directly, and discovery may match /clock after the data topics. A message
-            # stamped t was sent at simulation time t, so the simulation clock has reached at
-            # least the newest stamp taken: "now" is never earlier than that.
-            if stamp is not None:
+            # takes directly, and discovery may match /clock after the data topics. The newest
+            # /clock taken here is a better "now"; and a graph sample stamped t (simulation
+            # time) cannot have been received before t.
+            if topic == '/clock':
                 self._sim_now = max(self._sim_now, stamp)
             now_ns = max(now_ns, self._sim_now)
+            if topic in SIM_STAMPED:
+                now_ns = max(now_ns, stamp)
         w.write(topic, data, now_ns, now_ns if stamp is None else stamp)
 
     def _take(self, topic: str, limit: int) -> int:

@@ -125,7 +125,7 @@ def run_study(cases: Sequence[Case], out_dir: Path, *, jobs: int | None = None,
     jobs = _default_jobs() if jobs is None else max(1, int(jobs))
     if todo:
         workers = jobs if scheduler is None else 4
-        size = max(16, min(batch_size, math.ceil(len(todo) / (2 * workers))))
+        size = max(16, min(batch_size, math.ceil(len(todo) / workers)))
         batches = make_batches(todo, size)
         total = sum(len(b) * round(b[0].duration_s / 0.001) for b in batches)
         bar = _progress_bar(total, progress)
