@@ -36,7 +36,10 @@ def _lockstep(record: bool, seconds: float) -> dict[str, float]:
     res = bench_lockstep.lockstep(seconds, record)
     if res['code'] != 0 or (record and res.get('lost')):
         print(f'  run failed or lost messages: {res}', file=sys.stderr)
-    return {'steps_per_s': res['steps_per_s'], 'cpu_ms_per_step': res['cpu_ms_per_step']}
+    out = {'steps_per_s': res['steps_per_s'], 'cpu_ms_per_step': res['cpu_ms_per_step']}
+    for node, cores in sorted(res.get('cpu_by_node', {}).items()):
+        out[f'cpu_ms_per_step_{node}'] = 1e3 * cores / res['steps_per_s']
+    return out
 
 
 def _realtime_p99(seconds: float) -> dict[str, float]:

@@ -53,8 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f'batched kernel : {steps / wall / 1e6:8.3f} M scenario-steps/s wall, '
           f'{steps / cpu / 1e6:8.3f} M per CPU second  (B={len(scs)}, {scs[0].n_steps} steps, '
           f'law {args.law})')
-    print(f'one at a time  : {steps1 / wall1 / 1e6:8.3f} M scenario-steps/s wall, '
-          f'{steps1 / cpu1 / 1e6:8.3f} M per CPU second  (simulate, {steps1} steps)')
+    print(f'one at a time  : {steps1 / wall1 / 1e6:8.4f} M scenario-steps/s wall, '
+          f'{steps1 / cpu1 / 1e6:8.4f} M per CPU second  (simulate, {steps1} steps)')
     print(f'speed-up       : {(steps / cpu) / (steps1 / cpu1):8.1f} x per CPU second')
     return 0
 

@@ -222,8 +222,12 @@ class Probe:
         """Stop spinning and shut the probe's context down."""
         self._stop = True
         self._thread.join(timeout=5.0)
+        self._executor.remove_node(self.node)
+        self._executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+        del self._executor, self._subs
+        self.context.destroy()  # the DDS participant goes now, not at garbage collection
 
 
 def simulate_alpha(scenario: Scenario,

@@ -11,6 +11,7 @@ import pytest
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
+@pytest.mark.timeout(1500)  # 60000 lock-step steps: minutes when the machine is shared
 def test_graph_matches_simulate_over_60_s(tmp_path):
     # Aft c.g. with the paper's square wave: the MRAC adapts, so every node's state matters.
     scenario = SCENARIOS['fig3_aft'].replace(duration_s=60.0)

@@ -22,6 +22,7 @@ import ast
 import dataclasses
 from dataclasses import dataclass
 import difflib
+import functools
 import importlib
 from importlib.metadata import entry_points
 import inspect
@@ -93,9 +94,15 @@ class NodeEntry:
     module: str
 
 
+@functools.lru_cache(maxsize=1)
+def _console_scripts() -> dict[tuple[str, str], str]:
+    # Scanning every installed distribution is the slow part of a table: once per process.
+    return {(ep.dist.name.replace('-', '_') if ep.dist is not None else '', ep.name): ep.value
+            for ep in entry_points(group='console_scripts')}
+
+
 def _node_entries() -> list[NodeEntry]:
-    scripts = {(ep.dist.name.replace('-', '_') if ep.dist is not None else '', ep.name): ep.value
-               for ep in entry_points(group='console_scripts')}
+    scripts = _console_scripts()
     out = []
     for node, package, executable in NODES:
         value = scripts.get((package, executable))

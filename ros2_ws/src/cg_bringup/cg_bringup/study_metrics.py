@@ -78,7 +78,10 @@ def case_metrics(res: BatchResult, i: int, b: int, case: Case,
     proj_last = float(res.n_proj[i, -1] / max(1, win))
     adapt_last = float(res.n_adapt[i, -1] / max(1, win))
     q = max(1, P // 4)
-    growth = float(np.mean(rn_ad[-q:]) / np.mean(rn_ad[-2 * q:-q])) if P >= 2 * q + q else 1.0
+    growth = 1.0
+    if P >= 3 * q:
+        late, before = float(np.mean(rn_ad[-q:])), float(np.mean(rn_ad[-2 * q:-q]))
+        growth = late / before if before > 0.0 else (1.0 if late == 0.0 else math.inf)
     # forward-c.g. style check: RMS(adaptive - baseline only) over the whole run, % of amplitude
     rms_vs_bl = math.sqrt(float(np.sum(res.sq_baseline[i])) / res.n_steps)
     # recovery: half-period windows within the bound (baseline-only end RMS / target)

@@ -19,7 +19,8 @@ class MracSettings:
     keeps the MRAC out of the loop at forward c.g. (see tests/test_paper_reproduction.py).
     The un-normalised laws (paper, alpha_only, integral) use gamma_z, gamma_r, gamma_i and
     epsilon; the normalised laws (normalised, normalised_alpha, normalised_integral) use gamma_n,
-    epsilon_n and m0 instead (docs/adaptive-laws.md).
+    epsilon_n and m0 instead (docs/adaptive-laws.md). The defaults of these three are the tuning
+    with which the normalised law serves 0.002 to 0.2 rad commands (docs/robustness-study.md).
     """
 
     gamma_z: float = setting(100.0, 'Adaptation gain of the state feedback gains K_z '
@@ -40,7 +41,7 @@ class MracSettings:
                             lo=0.0, lo_open=True, hi=100.0)
     gamma_n: float = setting(2.0, 'Adaptation gain of the normalised laws (update divided by '
                              'm^2 = m0^2 + z^T z + r^2)', unit='1/s', lo=0.0, hi=1.0e6)
-    epsilon_n: float = setting(0.3, 'Normalised dead zone: no adaptation while |e| / m <= '
+    epsilon_n: float = setting(0.2, 'Normalised dead zone: no adaptation while |e| / m <= '
                                'epsilon_n (normalised laws)', lo=0.0, hi=10.0)
     m0: float = setting(0.002, 'Normalisation floor m0 of m^2 = m0^2 + z^T z + r^2 '
                         '(normalised laws)', unit='rad', lo=0.0, lo_open=True, hi=10.0)
