@@ -193,28 +193,32 @@ class Probe:
                     return status
         return None
 
-    def set_parameters(self, node: str, params: list[Parameter], timeout_s: float = 20.0):
+    def set_parameters(self, node: str, params: list[Parameter], timeout_s: float = 60.0):
         """Call ``/<node>/set_parameters`` (the real service); return the SetParametersResults."""
-        client = self.node.create_client(SetParameters, f'/{node}/set_parameters')
-        try:
-            if not client.wait_for_service(timeout_sec=timeout_s):
-                raise AssertionError(f'/{node}/set_parameters not available')
-            future = client.call_async(SetParameters.Request(
-                parameters=[p.to_parameter_msg() for p in params]))
-            wait_until(future.done, timeout_s, f'/{node}/set_parameters response')
-            return future.result().results
-        finally:
-            self.node.destroy_client(client)
+        request = SetParameters.Request(parameters=[p.to_parameter_msg() for p in params])
+        return self.call(SetParameters, f'/{node}/set_parameters', request, timeout_s).results
 
-    def call(self, srv_type: type, name: str, request: Any, timeout_s: float = 20.0) -> Any:
-        """Call service ``name`` and return its response."""
+    def call(self, srv_type: type, name: str, request: Any, timeout_s: float = 60.0) -> Any:
+        """Call service ``name`` and return its response.
+
+        A fresh client can see the service before the server has matched the client's response
+        reader (the response is then dropped), so the request is re-sent every few seconds; the
+        requests used here (set a parameter, reset, enable) are idempotent.
+        """
         client = self.node.create_client(srv_type, name)
+        end = time.monotonic() + timeout_s
         try:
             if not client.wait_for_service(timeout_sec=timeout_s):
                 raise AssertionError(f'{name} not available')
-            future = client.call_async(request)
-            wait_until(future.done, timeout_s, f'{name} response')
-            return future.result()
+            while time.monotonic() < end:
+                future = client.call_async(request)
+                resend = time.monotonic() + 3.0
+                while not future.done() and time.monotonic() < min(resend, end):
+                    time.sleep(0.02)
+                if future.done():
+                    return future.result()
+                client.remove_pending_request(future)
+            raise AssertionError(f'no response from {name} within {timeout_s} s')
         finally:
             self.node.destroy_client(client)
 

@@ -30,6 +30,7 @@ def test_mrac_killed_then_restarted_falls_back_and_recovers(tmp_path):
             probe.wait_matched(('/mrac/output',))
             graph.start('plant')
             wait_until(lambda: probe.last_stamp('/mrac/output') >= S // 2, 120, 't = 0.5 s')
+            t_ask = probe.last_stamp('/mrac/output')
             reset = probe.call(Trigger, '/mrac/reset_gains', Trigger.Request())
             t_reset = probe.last_stamp('/mrac/output')
             wait_until(lambda: probe.last_stamp('/mrac/output') >= t_reset + S // 2, 120,
@@ -73,11 +74,12 @@ def test_mrac_killed_then_restarted_falls_back_and_recovers(tmp_path):
     assert np.all(mrac_ok[:off[0]] == 1.0) and np.all(mrac_ok[off[-1] + 1:] == 1.0)
     after = slice(off[-1] + 1, None)
     assert np.count_nonzero(u_ad[after]) > 100
-    # The reset zeroed adapted gains (exact zeros right after non-zero ones), once, near the
-    # request; the first MRAC process's samples only (the restarted one starts from zero).
+    # The reset zeroed adapted gains (exact zeros right after non-zero ones) between the request
+    # and (the probe lags a little) its answer; first MRAC process only (the restarted one
+    # starts from zero).
     zero = (k_r == 0.0) & (k_a == 0.0)
     resets = np.flatnonzero(zero[1:] & ~zero[:-1] & (mt[1:] <= t_kill)) + 1
-    assert len(resets) == 1 and mt[resets[0]] <= t_reset
+    assert len(resets) >= 1 and t_ask < mt[resets[0]] <= t_reset + S // 10
     # With adaptation off the gains hold and the data says so.
     off_idx = np.flatnonzero(adapting == 0.0)
     assert off_idx.size > 10
