@@ -28,7 +28,7 @@ class ReferenceSettings:
                               lo_open=True, hi=1.0e5)
     t_start_s: float = setting(0.0, 'Time the command starts', unit='s', lo=0.0, hi=1.0e6)
     sequence: tuple = setting((0.0, 0.0), 'Piecewise-constant command [t0, v0, t1, v1, ...] '
-                              '(profile sequence)', unit='s, rad')
+                              '(profile sequence)', unit='s, rad', fixed_length=False)
 
     def __post_init__(self) -> None:
         validate_settings(self)

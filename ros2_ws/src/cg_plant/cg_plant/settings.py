@@ -26,14 +26,16 @@ class SettingSpec:
     lo_open: bool = False
     choices: tuple[str, ...] | None = None
     read_only: bool = False
+    #: For list settings: the list must keep the default's length (False: any length >= 1).
+    fixed_length: bool = True
 
 
 def setting(default: Any, description: str, *, unit: str = '', lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, choices: tuple[str, ...] | None = None,
-            read_only: bool = False) -> Any:
+            read_only: bool = False, fixed_length: bool = True) -> Any:
     """A dataclass field whose metadata holds a ``SettingSpec``."""
     spec = SettingSpec(description=description, unit=unit, lo=lo, hi=hi, lo_open=lo_open,
-                       choices=choices, read_only=read_only)
+                       choices=choices, read_only=read_only, fixed_length=fixed_length)
     if isinstance(default, (list, tuple)):
         return dataclasses.field(default_factory=lambda d=tuple(default): d,
                                  metadata={'spec': spec})
@@ -67,8 +69,11 @@ def _check_value(name: str, value: Any, default: Any, spec: SettingSpec) -> Any:
         value = float(value)
         items = [value]
     elif isinstance(default, tuple):
-        if not isinstance(value, (list, tuple)) or len(value) != len(default):
-            raise ParameterError(f'{name} must be a list of {len(default)} numbers; found {value!r}')
+        is_list = isinstance(value, (list, tuple))
+        n_ok = is_list and (len(value) == len(default) if spec.fixed_length else len(value) >= 1)
+        if not n_ok:
+            what = f'{len(default)} numbers' if spec.fixed_length else 'numbers'
+            raise ParameterError(f'{name} must be a list of {what}; found {value!r}')
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
             raise ParameterError(f'{name} must hold real numbers; found {value!r}')
         value = tuple(float(v) for v in value)

@@ -130,3 +130,4 @@ def test_plant_settings_validation():
         PlantSettings(seed=1.5)
     with pytest.raises(ValueError, match='cg_t_end_s'):
         PlantSettings(cg_schedule='linear', cg_t_start_s=10.0, cg_t_end_s=5.0)
+
