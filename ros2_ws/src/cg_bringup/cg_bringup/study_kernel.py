@@ -78,6 +78,7 @@ class _PlantTable:
         self.dt_s = dt_s
         self.index: dict[float, int] = {}
         self.rows: list[np.ndarray] = []
+        self._arr: np.ndarray | None = None
 
     def lookup(self, s_values: np.ndarray) -> np.ndarray:
         uniq, inv = np.unique(s_values, return_inverse=True)
@@ -93,7 +94,10 @@ class _PlantTable:
         return idx[inv].reshape(np.shape(s_values))
 
     def table(self) -> np.ndarray:
-        return np.array(self.rows)
+        """(n, 6) rows [Ad00, Ad01, Ad10, Ad11, Bd0, Bd1], rebuilt only when rows were added."""
+        if self._arr is None or len(self._arr) != len(self.rows):
+            self._arr = np.array(self.rows)
+        return self._arr
 
 
 @dataclass
