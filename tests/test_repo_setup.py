@@ -52,11 +52,25 @@ def test_every_console_script_is_installed_where_ros2_run_looks(pkg):
     assert (share / pkg / 'package.xml').exists()
 
 
+#: ROS glue: the nodes and the tools that talk to a running graph. Everything else is pure.
+ROS_GLUE = {'recorder_ready', 'doc_tables', 'supervisor', 'demo'}
+
+
+def _is_glue(stem: str) -> bool:
+    return stem.endswith('_node') or stem.startswith('ros_') or stem in ROS_GLUE
+
+
 def test_pure_modules_never_import_rclpy():
-    for pkg in PACKAGES:
-        for path in (ROOT / 'ros2_ws' / 'src' / pkg / pkg).glob('*.py'):
-            if path.stem.endswith('_node') or path.stem.startswith('ros_') or path.stem in {
-                    'supervisor', 'graph', 'replay_node', 'recorder_node', 'demo'}:
-                continue
-            text = path.read_text()
-            assert not re.search(r'^\s*(import|from) rclpy', text, re.M), path
+    """Import every pure module in a fresh interpreter: rclpy must not come in, even indirectly."""
+    import subprocess
+    import sys
+    pure = [f'{pkg}.{path.stem}' for pkg in PACKAGES
+            for path in sorted((ROOT / 'ros2_ws' / 'src' / pkg / pkg).glob('*.py'))
+            if path.stem != '__init__' and not _is_glue(path.stem)]
+    assert len(pure) > 20
+    code = ('import importlib, sys\n'
+            f'for name in {pure!r}:\n'
+            '    importlib.import_module(name)\n'
+            '    assert "rclpy" not in sys.modules, name\n')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
