@@ -1,4 +1,4 @@
-"""Real-time mode at 500 Hz and 1 kHz: latency state -> both controls, and missed steps.
+"""Real-time mode at 500 Hz and 1 kHz (and 200 Hz): latency state -> both controls, missed steps.
 
 The plant steps on a wall-clock timer (zero-order hold of the latest inputs) and measures, per
 step, the time from its /plant/state publication to the receipt of both u_bl and u_ad stamped
@@ -48,7 +48,7 @@ def realtime(rate_hz: float, seconds: float, record: bool = False) -> dict:
 
 
 def rows(quick: bool = False, seconds: float | None = None,
-         rates: tuple[float, ...] = (500.0, 1000.0)) -> list[Row]:
+         rates: tuple[float, ...] = (200.0, 500.0, 1000.0)) -> list[Row]:
     """Rows per rate: p50, p99 (vs ping-pong p99), max latency, missed share."""
     seconds = seconds or (10.0 if quick else 60.0)
     pp = ref_pingpong.measure(2000 if quick else 5000, 'events_once')
@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> None:
     """Command line."""
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--seconds', type=float, default=60.0)
-    p.add_argument('--rates', default='500,1000')
+    p.add_argument('--rates', default='200,500,1000')
     a = p.parse_args(argv)
     print_table(rows(seconds=a.seconds, rates=tuple(float(x) for x in a.rates.split(','))))
 
