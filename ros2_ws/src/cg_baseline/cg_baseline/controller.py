@@ -1,4 +1,19 @@
-"""The baseline control law, one sample at a time: u_bl = -K x + F r - k_i * int(y - y_ref) dt.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The baseline control law, one sample at a time: u_bl = -K x + F r - k_i * int(y - y_ref) dt.
 
 Sign convention: the integrator holds I = int (y - y_ref) dt with y = alpha and y_ref the output of
 the nominal closed loop (A - B0 K, B0 F) driven by the same r. The law subtracts k_i * I, so a
@@ -12,18 +27,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from cg_baseline.design import DEFAULT_K_I, BaselineDesign, design_baseline
+from cg_baseline.design import BaselineDesign, DEFAULT_K_I, design_baseline
 from cg_plant.plant import zoh
 from cg_plant.validation import as_finite_array, check_scalar
+import numpy as np
 
 __all__ = ['BaselineController', 'BaselineOutput']
 
 
 @dataclass(frozen=True)
 class BaselineOutput:
-    """One baseline sample: elevator command u_bl (rad), nominal output y_ref (rad), integral used (rad s)."""
+    """One baseline sample: command u_bl (rad), nominal output y_ref (rad), integral (rad s)."""
 
     u_bl: float
     y_ref: float
@@ -31,7 +45,8 @@ class BaselineOutput:
 
 
 class BaselineController:
-    """Stateful baseline controller; ``step`` is the function both the simulator and the node call.
+    """
+    Stateful baseline controller; ``step`` is the function both the simulator and the node call.
 
     Parameters
     ----------
@@ -39,6 +54,7 @@ class BaselineController:
         Gains; default ``design_baseline()``.
     k_i : float
         Integral gain (>= 0), rad of elevator per (rad s) of alpha error. 0 turns the integral off.
+
     """
 
     def __init__(self, design: BaselineDesign | None = None, k_i: float = DEFAULT_K_I) -> None:
@@ -63,7 +79,8 @@ class BaselineController:
         return self._disc[dt_s]
 
     def step(self, measurement, r: float, dt_s: float) -> BaselineOutput:
-        """Compute u_bl for the sensed state ``measurement`` = [alpha, q] and reference ``r`` (rad).
+        """
+        Compute u_bl for the sensed state ``measurement`` = [alpha, q] and reference ``r`` (rad).
 
         Then advance the integrator and the nominal reference by ``dt_s`` seconds.
         """

@@ -1,4 +1,19 @@
-"""LQ design of the baseline pitch controller on the forward-c.g. model (the paper, section 1).
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+LQ design of the baseline pitch controller on the forward-c.g. model (the paper, section 1).
 
 The design model is (A_fwd, B0) where B0 is B_fwd with its force (alpha) row set to zero: the
 elevator is assumed to make moment only. This makes z = [alpha, alpha_dot] a linear transform of x,
@@ -8,11 +23,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-import scipy.linalg
-
 from cg_plant.admire import A_FWD, B_FWD, C_ALPHA
 from cg_plant.validation import as_finite_array, check_scalar
+import numpy as np
+import scipy.linalg
 
 __all__ = ['DEFAULT_K_I', 'DEFAULT_Q_WEIGHTS', 'DEFAULT_R_WEIGHT', 'BaselineDesign',
            'design_baseline', 'design_model', 'lq_gain', 'unit_gain_feedforward']
@@ -31,8 +45,10 @@ def design_model() -> tuple[np.ndarray, np.ndarray]:
     return np.array(A_FWD, dtype=float), B0
 
 
-def lq_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous-time LQ state feedback: K = R^-1 B^T S with S the stabilising ARE solution.
+def lq_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
+            R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Continuous-time LQ state feedback: K = R^-1 B^T S with S the stabilising ARE solution.
 
     Returns (K, S), K of shape (m, n). Minimises int x^T Q x + u^T R u for u = -K x.
     """
@@ -54,7 +70,8 @@ def lq_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple
 
 
 def unit_gain_feedforward(A: np.ndarray, B: np.ndarray, K: np.ndarray, C: np.ndarray) -> float:
-    """Feedforward F with unit static gain from r to y = C x for u = -K x + F r.
+    """
+    Feedforward F with unit static gain from r to y = C x for u = -K x + F r.
 
     The closed-loop DC gain is -C (A - B K)^-1 B F; F is its reciprocal.
     """
@@ -66,7 +83,8 @@ def unit_gain_feedforward(A: np.ndarray, B: np.ndarray, K: np.ndarray, C: np.nda
 
 @dataclass(frozen=True)
 class BaselineDesign:
-    """The baseline design: gains and the nominal closed loop it was designed for.
+    """
+    The baseline design: gains and the nominal closed loop it was designed for.
 
     Attributes
     ----------
@@ -79,6 +97,7 @@ class BaselineDesign:
     C : ndarray, shape (1, 2)
         Output matrix (alpha).
     q_weights, r_weight : the LQ weights used.
+
     """
 
     A: np.ndarray
@@ -100,7 +119,8 @@ class BaselineDesign:
         return self.B0 * self.F
 
 
-def design_baseline(q_weights=DEFAULT_Q_WEIGHTS, r_weight: float = DEFAULT_R_WEIGHT) -> BaselineDesign:
+def design_baseline(q_weights=DEFAULT_Q_WEIGHTS,
+                    r_weight: float = DEFAULT_R_WEIGHT) -> BaselineDesign:
     """Design K (LQ, Q = diag(q_weights), R = r_weight) and F on the forward design model."""
     qw = as_finite_array('q_weights', q_weights, (2,))
     if np.any(qw < 0):

@@ -1,7 +1,18 @@
-"""Baseline LQ design and controller against residuals and closed-form properties."""
-import numpy as np
-import pytest
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
 
+"""Baseline LQ design and controller against residuals and closed-form properties."""
 from cg_baseline.controller import BaselineController
 from cg_baseline.design import design_baseline, design_model, lq_gain, unit_gain_feedforward
 from cg_baseline.settings import BaselineSettings
@@ -9,6 +20,8 @@ from cg_plant.admire import B_FWD
 from cg_plant.errors import ParameterError
 from cg_plant.plant import PitchPlant
 from cg_plant.schedule import ConstantCg
+import numpy as np
+import pytest
 
 
 def test_design_model_zeroes_force_row_only():

@@ -1,4 +1,19 @@
-"""The one description of the node graph: nodes, executables, parameters, remaps.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The one description of the node graph: nodes, executables, parameters, remaps.
 
 Both the launch file (``launch/cg_mrac.launch.py``) and the pip-path ``supervisor`` are built
 from this module, so they start the same processes with the same parameter file:
@@ -166,7 +181,8 @@ def build_params(*, params_file: str | os.PathLike | None = None,
                  scenario: Scenario | str | None = None, sets: Iterable[str] = (),
                  mode: str | None = None, duration_s: float | None = None,
                  mrac: bool | None = None) -> dict[str, dict[str, dict[str, Any]]]:
-    """Build every node's parameters: file, scenario, ``sets``, mode, duration, mrac.
+    """
+    Build every node's parameters: file, scenario, ``sets``, mode, duration, mrac.
 
     Parameters
     ----------
@@ -218,7 +234,8 @@ def build_params(*, params_file: str | os.PathLike | None = None,
 
 
 def validate_params(params: Mapping) -> None:
-    """Check every node's values with its settings dataclasses (what the node will check).
+    """
+    Check every node's values with its settings dataclasses (what the node will check).
 
     Raises ParameterError naming the node, so a bad ``--set`` fails before anything starts.
     """
@@ -309,7 +326,8 @@ def node_command(spec: NodeSpec, params_file: str | os.PathLike,
 def run_graph(scenario: Scenario, *, record: Path | None = None, mode: str = 'lockstep',
               timeout_s: float | None = None, log_dir: Path | None = None,
               sets: Iterable[str] = ()) -> int:
-    """Run ``scenario`` through the node graph (separate processes); return the exit code.
+    """
+    Run ``scenario`` through the node graph (separate processes); return the exit code.
 
     0: the run completed. With ``record``, the recorder writes a bag there. ``timeout_s``
     (wall time, default from the scenario's length) stops a run that hangs (exit code 124).

@@ -1,3 +1,17 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Metrics of closed-loop runs: step response figures, model-following errors, gain extremes."""
 from __future__ import annotations
 
@@ -13,7 +27,8 @@ def rms(x: np.ndarray) -> float:
 
 
 def step_metrics(t: np.ndarray, y: np.ndarray, y_final: float | None = None) -> dict[str, float]:
-    """Overshoot (%), rise time (s, 10-90 %), settling time (s, 2 %) and peak of a step response.
+    """
+    Overshoot (%), rise time (s, 10-90 %), settling time (s, 2 %) and peak of a step response.
 
     Uses python-control's ``step_info`` on the sampled response.
     """

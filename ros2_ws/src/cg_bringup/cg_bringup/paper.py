@@ -1,4 +1,19 @@
-"""The paper's findings as numbers: Figure 2 overshoots and the Figure 3 adaptive improvement.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The paper's findings as numbers: Figure 2 overshoots and the Figure 3 adaptive improvement.
 
 ``reproduce()`` runs the scenarios in-process and returns a flat list of ``Check`` rows, each with
 the measured value, the requirement and whether it holds. The CLI (paper_repro) prints them.
@@ -7,11 +22,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
 from cg_bringup.metrics import rms, rms_difference_last_period, step_metrics
-from cg_bringup.scenario import Scenario, get_scenario
+from cg_bringup.scenario import get_scenario, Scenario
 from cg_bringup.simulator import SimResult, simulate
+import numpy as np
 
 __all__ = ['Check', 'figure2', 'figure3', 'forward_nominal', 'nominal_of', 'reproduce']
 
@@ -31,7 +45,7 @@ class Check:
 
 
 def nominal_of(scenario: Scenario) -> Scenario:
-    """The nominal response's scenario: same command, forward c.g., baseline only, no noise."""
+    """Return the nominal-response scenario: same command, forward c.g., baseline, no noise."""
     return scenario.replace(mrac_enabled=False,
                             plant={'cg_schedule': 'constant', 'cg_s_start': 0.0,
                                    'noise_alpha_rad': 0.0, 'noise_q_rad_s': 0.0})

@@ -1,4 +1,19 @@
-"""Wait until the recorder node reports ready on /diagnostics (status 'recorder', 'ready').
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Wait until the recorder node reports ready on /diagnostics (status 'recorder', 'ready').
 
 Used by the supervisor before it starts the control nodes, so the bag holds every sample. Runs a
 short-lived rclpy node in its own context (so it does not disturb a caller that uses rclpy).
@@ -13,7 +28,8 @@ __all__ = ['wait_until_ready']
 
 def wait_until_ready(alive: Callable[[], bool], timeout_s: float, *,
                      name: str = 'recorder', message: str = 'ready') -> bool:
-    """Wait for a DiagnosticStatus ``name`` with message ``message``; True once it arrived.
+    """
+    Wait for a DiagnosticStatus ``name`` with message ``message``; True once it arrived.
 
     False if ``alive()`` turns false or ``timeout_s`` (wall) passes first.
     """

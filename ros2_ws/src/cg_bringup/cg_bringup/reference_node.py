@@ -1,4 +1,19 @@
-"""The reference (pilot command) node: publishes r on /reference, one sample ahead of the plant.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The reference (pilot command) node: publishes r on /reference, one sample ahead of the plant.
 
 r is a pure function of time (``reference_value(ReferenceSettings, t_ns)``), so on seeing the
 state stamped t_k the node publishes r for t_{k+1} = t_k + dt_ns (and r for t_k first if it has

@@ -1,4 +1,19 @@
-"""A scenario: everything that defines one closed-loop run, shared by the simulator and the graph.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A scenario: everything that defines one closed-loop run, shared by the simulator and the graph.
 
 A scenario maps onto the nodes' parameters one to one: ``plant`` -> the plant node,
 ``baseline`` -> the baseline node, ``mrac`` (+ ``law``, ``mrac_enabled``) -> the MRAC node,
@@ -23,7 +38,8 @@ __all__ = ['SCENARIOS', 'Scenario', 'get_scenario']
 
 @dataclass(frozen=True)
 class Scenario:
-    """One closed-loop run.
+    """
+    One closed-loop run.
 
     Attributes
     ----------
@@ -32,6 +48,7 @@ class Scenario:
     plant, baseline, mrac, reference : the settings of each node.
     law : name of the adaptive law (``cg_mrac.laws.LAWS``).
     mrac_enabled : False runs the baseline alone (u_ad = 0).
+
     """
 
     name: str = 'custom'
@@ -50,7 +67,7 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of samples in the run."""
+        """Return the number of samples in the run."""
         return int(round(self.duration_s / self.plant.dt_s))
 
     def replace(self, **changes: Any) -> 'Scenario':
@@ -125,7 +142,7 @@ SCENARIOS: dict[str, Scenario] = {
 
 
 def get_scenario(name: str) -> Scenario:
-    """A named scenario from ``SCENARIOS``; unknown names raise with the list of known ones."""
+    """Return a named scenario from ``SCENARIOS``; an unknown name raises, listing the known."""
     if name not in SCENARIOS:
         raise ParameterError(f'unknown scenario {name!r}; expected one of {sorted(SCENARIOS)}')
     return SCENARIOS[name]

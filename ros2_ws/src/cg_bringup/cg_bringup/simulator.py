@@ -1,4 +1,19 @@
-"""In-process closed-loop simulator: the same step functions the nodes call, in one loop.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+In-process closed-loop simulator: the same step functions the nodes call, in one loop.
 
 Per sample k (t_k = k dt): the plant is sensed (y_k), the reference gives r_k, the baseline and
 the MRAC each compute their output from (y_k, r_k) and advance their own state, and the plant
@@ -9,18 +24,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-import numpy as np
-
 from cg_bringup.reference import reference_value
 from cg_bringup.scenario import Scenario
 from cg_mrac.laws import make_law
+import numpy as np
 
 __all__ = ['SimResult', 'simulate']
 
 
 @dataclass
 class SimResult:
-    """Time histories of one run, one row per sample (SI units: s, rad, rad/s).
+    """
+    Time histories of one run, one row per sample (SI units: s, rad, rad/s).
 
     alpha, q are the true states x_k; y_alpha, y_q what the controllers sensed; u the applied
     elevator; K_z (n, 2), K_r, e (n, 2), e_norm the MRAC quantities used at each sample
@@ -61,8 +76,9 @@ def simulate(scenario: Scenario) -> SimResult:
     baseline = scenario.baseline.make_controller()
     law = make_law(scenario.law, scenario.mrac) if scenario.mrac_enabled else None
     dt_s, dt_ns, n = scenario.plant.dt_s, scenario.plant.dt_ns, scenario.n_steps
-    cols = {name: np.zeros(n) for name in ('t', 'alpha', 'q', 'y_alpha', 'y_q', 'r', 'y_ref',
-                                            'u_bl', 'u_ad', 'u', 'K_r', 'e_norm', 's')}
+    names = ('t', 'alpha', 'q', 'y_alpha', 'y_q', 'r', 'y_ref', 'u_bl', 'u_ad', 'u', 'K_r',
+             'e_norm', 's')
+    cols = {name: np.zeros(n) for name in names}
     K_z = np.zeros((n, 2))
     e = np.zeros((n, 2))
     in_dz = np.zeros(n, dtype=bool)

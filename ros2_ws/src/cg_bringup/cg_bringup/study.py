@@ -1,4 +1,19 @@
-r"""Robustness study of the adaptive laws: grids / random samples, classified, mapped, resumable.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Robustness study of the adaptive laws: grids / random samples, classified, mapped, resumable.
 
     study grid --laws paper normalised --gammas 10 100 1000 --epsilons 0.01 0.02 \\
                --amplitudes 0.002 0.02 0.2 --duration 400 --out study_out/paper
@@ -16,17 +31,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Any, Sequence
 
-import numpy as np
-
-from cg_bringup.study_cases import CG_MOTIONS, Case, grid_cases, sample_cases
+from cg_bringup.study_cases import Case, CG_MOTIONS, grid_cases, sample_cases
 from cg_bringup.study_maps import write_maps
 from cg_bringup.study_metrics import STATUSES, Thresholds
 from cg_bringup.study_runner import read_results, run_study, write_table
 from cg_mrac.laws import LAWS
+import numpy as np
 
 __all__ = ['HEADLINE_AMPLITUDES', 'headline_cases', 'headline_verdict', 'main', 'summary']
 
@@ -50,7 +64,8 @@ def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
 def headline_cases(law: str, gamma: float, epsilon: float, extra: dict[str, Any] | None = None,
                    amplitudes: Sequence[float] = HEADLINE_AMPLITUDES, long_s: float = 1000.0,
                    seed: int = 0) -> list[Case]:
-    """Build the headline cases of one law and tuning.
+    """
+    Build the headline cases of one law and tuning.
 
     Aft c.g. to ``long_s`` and forward c.g. to 200 s at every amplitude, noise off and on; c.g.
     drift (400 s) and store release (300 s) at the smallest, 0.05 and the largest amplitude.
@@ -92,7 +107,7 @@ def headline_verdict(rows: Sequence[dict[str, Any]], target: float = 5.0) -> tup
 
 
 def summary(rows: Sequence[dict[str, Any]]) -> str:
-    """Counts of run classes per law and the median error reduction of the converged runs."""
+    """Count run classes per law, with and the median error reduction of the converged runs."""
     lines = ['| law | runs | ' + ' | '.join(STATUSES) + ' | median reduction (converged) |',
              '|---|---:|' + '---:|' * len(STATUSES) + '---:|']
     for law in sorted({r['law'] for r in rows}):
@@ -133,7 +148,7 @@ def _space(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line interface (sub-commands grid, sample, headline, maps)."""
+    """Build the command-line interface (sub-commands grid, sample, headline, maps)."""
     parser = argparse.ArgumentParser(prog='study', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='cmd', required=True)
     g = sub.add_parser('grid', help='full factorial grid')

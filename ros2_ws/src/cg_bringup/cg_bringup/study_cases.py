@@ -1,4 +1,19 @@
-"""Study cases: one closed-loop run each, named by law, tuning, command, c.g. motion and noise.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Study cases: one closed-loop run each, named by law, tuning, command, c.g. motion and noise.
 
 A ``Case`` is a flat, hashable record (one row of the results table). ``Case.scenario()`` turns
 it into the ``Scenario`` the simulator and the batched kernel run; ``baseline()`` and
@@ -11,13 +26,11 @@ ones (cg_mrac.laws.AdaptiveLaw.gains).
 """
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field
 import hashlib
 import itertools
 import json
-from dataclasses import asdict, dataclass, field
 from typing import Any, Iterable, Sequence
-
-import numpy as np
 
 from cg_bringup.reference import ReferenceSettings
 from cg_bringup.scenario import Scenario
@@ -25,6 +38,7 @@ from cg_mrac.laws import LAWS
 from cg_mrac.settings import MracSettings
 from cg_plant.errors import ParameterError
 from cg_plant.plant_settings import PlantSettings
+import numpy as np
 
 __all__ = ['CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'Case', 'grid_cases', 'sample_cases', 'unique']
 
@@ -46,7 +60,8 @@ CG_EVENT_S = {'aft': 0.0, 'forward': 0.0, 'drift': 0.0, 'step': 100.0}
 
 @dataclass(frozen=True)
 class Case:
-    """One run of the study (all SI: rad, s).
+    """
+    One run of the study (all SI: rad, s).
 
     Attributes
     ----------
@@ -57,6 +72,7 @@ class Case:
     noise : multiple of ``NOISE_STD``; seed : noise seed.
     duration_s : run length.
     extra : further MracSettings fields as sorted (name, value) pairs (m0, modification, ...).
+
     """
 
     law: str = 'paper'
@@ -95,7 +111,7 @@ class Case:
         return row
 
     def mrac_settings(self) -> MracSettings:
-        """The MRAC settings of this case."""
+        """Return the MRAC settings of this case."""
         changes: dict[str, Any] = dict(self.extra)
         if LAWS[self.law].normalised:
             changes.update(gamma_n=self.gamma, epsilon_n=self.epsilon)
@@ -116,7 +132,7 @@ class Case:
                                  period_s=self.period_s)
 
     def scenario(self) -> Scenario:
-        """The adaptive run."""
+        """Return the adaptive run."""
         return Scenario(f'study-{self.case_id}', self.duration_s, self._plant(self.cg, self.noise),
                         mrac=self.mrac_settings(), reference=self._reference(), law=self.law)
 
@@ -126,7 +142,7 @@ class Case:
                         reference=self._reference(), mrac_enabled=False)
 
     def nominal(self) -> Scenario:
-        """The nominal response: forward c.g., baseline only, no noise."""
+        """Return the nominal response: forward c.g., baseline only, no noise."""
         return Scenario('nominal', self.duration_s, self._plant('forward', 0.0),
                         reference=self._reference(), mrac_enabled=False)
 
@@ -160,7 +176,8 @@ def sample_cases(n: int, laws: Sequence[str], gamma_range: tuple[float, float],
                  cgs: Sequence[str] = ('aft',), noises: Sequence[float] = (0.0,),
                  duration_s: float = 200.0, extra: dict[str, Any] | None = None,
                  seed: int = 0, period_s: float = 20.0) -> list[Case]:
-    """``n`` random cases: gamma, epsilon and amplitude log-uniform, the rest uniform choices.
+    """
+    ``n`` random cases: gamma, epsilon and amplitude log-uniform, the rest uniform choices.
 
     The same ``seed`` gives the same cases (so an interrupted sample study resumes).
     """

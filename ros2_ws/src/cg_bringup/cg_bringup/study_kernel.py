@@ -1,4 +1,19 @@
-"""Batched closed-loop kernel: many scenarios advanced per numpy step, same maths as the nodes.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Batched closed-loop kernel: many scenarios advanced per numpy step, same maths as the nodes.
 
 ``run_batch(scenarios)`` runs the per-sample sequence of ``cg_bringup.simulator.simulate`` (sense,
 reference, baseline step, MRAC step, plant step) for B scenarios at once, each array holding one
@@ -15,17 +30,16 @@ memory. ``record=True`` also keeps the full histories (short runs, tests).
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Callable, Sequence
-
-import numpy as np
 
 from cg_bringup.scenario import Scenario
 from cg_mrac.design import design_mrac
 from cg_mrac.laws import make_law
 from cg_plant.admire import pitch_model
 from cg_plant.plant import zoh
+import numpy as np
 
 __all__ = ['BatchResult', 'reference_values', 'run_batch', 'schedule_positions']
 
@@ -102,7 +116,8 @@ class _PlantTable:
 
 @dataclass
 class BatchResult:
-    """Per-window statistics of a batch (B scenarios, W windows of ``window_steps`` samples).
+    """
+    Per-window statistics of a batch (B scenarios, W windows of ``window_steps`` samples).
 
     sq_nominal, sq_baseline : (B, W) sums of (alpha - alpha_ref)^2 against the scenario's
         nominal / baseline run in the batch (NaN where none was given); rad^2.
@@ -229,7 +244,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
               baseline_index: Sequence[int] | None = None, record: bool = False,
               chunk_steps: int = 2000,
               progress: Callable[[int], None] | None = None) -> BatchResult:
-    """Advance all ``scenarios`` together and return per-window statistics.
+    """
+    Advance all ``scenarios`` together and return per-window statistics.
 
     Parameters
     ----------
@@ -246,6 +262,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         Steps per block of precomputed reference, c.g. and noise values.
     progress : callable, optional
         Called with the number of steps just done, after each block.
+
     """
     scs = list(scenarios)
     if not scs:

@@ -1,4 +1,19 @@
-"""PNG maps of a study: error reduction and run class over (gamma, amplitude) and (gamma, epsilon).
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+PNG maps of a study: error reduction and run class over (gamma, amplitude) and (gamma, epsilon).
 
 Each cell's colour is log10 of the error reduction (baseline-only period RMS / adaptive, at the
 end of the run), its text the reduction and the run class letter (U unstable, P pinned,
@@ -12,9 +27,8 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
-
 from cg_bringup.study_metrics import STATUSES
+import numpy as np
 
 __all__ = ['best_epsilon', 'cell_grid', 'write_maps']
 
@@ -44,7 +58,7 @@ def cell_grid(rows: Sequence[dict[str, Any]], x: str, y: str):
 
 
 def best_epsilon(rows: Sequence[dict[str, Any]]) -> float:
-    """The epsilon whose best gamma has the largest worst-case (over amplitudes) reduction."""
+    """Return the epsilon whose best gamma has the largest worst-case reduction over amplitudes."""
     score: dict[float, float] = {}
     for eps in {r['epsilon'] for r in rows}:
         for g in {r['gamma'] for r in rows if r['epsilon'] == eps}:

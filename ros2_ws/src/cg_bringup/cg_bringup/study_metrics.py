@@ -1,4 +1,19 @@
-"""Verdict of one study run: error reduction, drift, recovery time and its class.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Verdict of one study run: error reduction, drift, recovery time and its class.
 
 Statistics come from ``study_kernel.BatchResult`` windows of half a command period. A "period
 RMS" is the RMS of alpha minus the nominal response over the two windows of one period; the
@@ -15,14 +30,13 @@ metric). Each run is classified, first match wins:
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any
 
-import numpy as np
-
-from cg_bringup.study_cases import CG_EVENT_S, Case
+from cg_bringup.study_cases import Case, CG_EVENT_S
 from cg_bringup.study_kernel import BatchResult
+import numpy as np
 
 __all__ = ['STATUSES', 'Thresholds', 'case_metrics']
 
@@ -42,7 +56,8 @@ class Thresholds:
 
 
 def _period_rms(sq: np.ndarray, win: int) -> np.ndarray:
-    """(W//2,) RMS per full period from the per-half-period sums ``sq`` (W,).
+    """
+    (W//2,) RMS per full period from the per-half-period sums ``sq`` (W,).
 
     A run shorter than one period gives one value over all its windows.
     """
@@ -54,7 +69,7 @@ def _period_rms(sq: np.ndarray, win: int) -> np.ndarray:
 
 def case_metrics(res: BatchResult, i: int, b: int, case: Case,
                  th: Thresholds = Thresholds()) -> dict[str, Any]:
-    """The results-table row of scenario ``i`` (its baseline run is scenario ``b``)."""
+    """Return the results-table row of scenario ``i`` (its baseline run is scenario ``b``)."""
     win, dt = res.window_steps, res.dt_s
     amp = abs(case.amplitude_rad)
     frozen = not math.isnan(res.t_frozen_s[i])

@@ -1,4 +1,19 @@
-"""Run study cases in batches: local processes (default) or a Dask cluster, resumable.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Run study cases in batches: local processes (default) or a Dask cluster, resumable.
 
 Cases are grouped into batches (same duration and law, so the kernel takes its fast paths); a
 batch adds the baseline-only and nominal runs its cases are compared with, runs through
@@ -8,17 +23,17 @@ and runs only the cases not found there, so an interrupted study resumes where i
 """
 from __future__ import annotations
 
+from concurrent.futures import as_completed, ProcessPoolExecutor
 import hashlib
 import math
 import os
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+import time
 from typing import Any, Callable, Iterable, Sequence
 
 from cg_bringup.study_cases import Case, unique
 from cg_bringup.study_kernel import run_batch
-from cg_bringup.study_metrics import Thresholds, case_metrics
+from cg_bringup.study_metrics import case_metrics, Thresholds
 
 __all__ = ['make_batches', 'read_results', 'run_case_batch', 'run_study', 'write_table']
 
@@ -106,14 +121,29 @@ def run_study(cases: Sequence[Case], out_dir: Path, *, jobs: int | None = None,
               scheduler: str | None = None, batch_size: int = 256,
               thresholds: Thresholds = Thresholds(), progress: bool = True,
               log: Callable[[str], None] = print) -> list[dict[str, Any]]:
-    """Run every case not yet in ``out_dir`` and return all rows (old and new), in case order.
+    """
+    Run every case not yet in ``out_dir`` and return all rows (old and new), in case order.
 
     Parameters
     ----------
-    jobs : local worker processes (default: the cores this process may use); 1 runs in-process.
-    scheduler : address of a Dask distributed scheduler (``tcp://host:8786``); when given, the
+    cases
+        The study's cases (duplicates are run once).
+    out_dir
+        Folder of the per-batch result files; cases found there are not run again.
+    jobs
+        Local worker processes (default: the cores this process may use); 1 runs in-process.
+    scheduler
+        Address of a Dask distributed scheduler (``tcp://host:8786``); when given, the
         batches run on that cluster instead of local processes.
-    batch_size : cases per kernel batch (the kernel's rate grows with it up to a few hundred).
+    batch_size
+        Cases per kernel batch (the kernel's rate grows with it up to a few hundred).
+    thresholds
+        The bounds that classify a run (unstable, pinned, drifting, converged).
+    progress
+        Show a tqdm progress bar.
+    log
+        Where progress lines go.
+
     """
     out_dir = Path(out_dir)
     cases = unique(cases)

@@ -1,4 +1,19 @@
-"""Process supervisor for the pip path (no ``ros2 launch``): runs the graph of ``graph.py``.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Process supervisor for the pip path (no ``ros2 launch``): runs the graph of ``graph.py``.
 
 Usage::
 
@@ -45,7 +60,8 @@ def _default_log_dir() -> Path:
 
 
 class Supervisor:
-    """Start, watch and stop the node processes of one run.
+    """
+    Start, watch and stop the node processes of one run.
 
     Parameters
     ----------

@@ -1,4 +1,19 @@
-"""MRAC design quantities in z = T x = [alpha, alpha_dot] coordinates (the paper, section 2).
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+MRAC design quantities in z = T x = [alpha, alpha_dot] coordinates (the paper, section 2).
 
 With the design model (A, B0) (force row of B zeroed), alpha_dot = a11 alpha + a12 q, so
 T = [[1, 0], [a11, a12]]. The reference model is the nominal closed loop in z coordinates,
@@ -9,18 +24,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-import scipy.linalg
-
 from cg_baseline.design import BaselineDesign, design_baseline
 from cg_plant.validation import as_finite_array
+import numpy as np
+import scipy.linalg
 
 __all__ = ['MracDesign', 'design_mrac']
 
 
 @dataclass(frozen=True)
 class MracDesign:
-    """Matrices of the MRAC design (all in z coordinates except T).
+    """
+    Matrices of the MRAC design (all in z coordinates except T).
 
     Attributes
     ----------
@@ -30,6 +45,7 @@ class MracDesign:
     P : (2, 2) Lyapunov solution, symmetric positive definite.
     Q_lyap : (2, 2) the Q used for P.
     sgn_lambda : sign of the unknown input effectiveness (+1: the elevator keeps its sign).
+
     """
 
     T: np.ndarray

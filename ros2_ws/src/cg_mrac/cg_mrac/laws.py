@@ -1,4 +1,19 @@
-"""Adaptive laws as stateful objects with one ``step(measurement, r, dt_s)`` call per sample.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Adaptive laws as stateful objects with one ``step(measurement, r, dt_s)`` call per sample.
 
 The paper's robust MRAC (eq. (9)): with z = T x, e = z - z_m and s_e = sgn(lambda) e^T P B_z,
     K_z_dot = Proj(K_z,  gamma_z s_e z)      if |e| > epsilon, else 0
@@ -24,17 +39,16 @@ original paper law (m = 1, masks of ones).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
+import math
 
-import numpy as np
-
-from cg_mrac.design import MracDesign, design_mrac
+from cg_mrac.design import design_mrac, MracDesign
 from cg_mrac.projection import euler_step
 from cg_mrac.settings import MracSettings
 from cg_plant.plant import zoh
 from cg_plant.settings import with_changes
 from cg_plant.validation import as_finite_array, check_scalar
+import numpy as np
 
 __all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'IntegralMrac', 'MracOutput', 'MracState',
            'NormalisedAlphaOnlyMrac', 'NormalisedIntegralMrac', 'NormalisedMrac', 'PaperMrac',
@@ -43,7 +57,8 @@ __all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'IntegralMrac', 'MracOutput',
 
 @dataclass(frozen=True)
 class MracState:
-    """The law's whole state: gains, the reference-model state z_m and the integral x_i.
+    """
+    The law's whole state: gains, the reference-model state z_m and the integral x_i.
 
     K_z (2,), K_r, K_i are the adaptive gains; x_i = int (alpha - r) dt (rad s, integral laws);
     filt (5,) the low-passed [e, z, r] the adaptation uses (adapt_filter_tau_s > 0).
@@ -64,7 +79,8 @@ class MracState:
 
 @dataclass(frozen=True)
 class MracOutput:
-    """One MRAC sample. u_ad (rad) and the gains are the ones applied at this step.
+    """
+    One MRAC sample. u_ad (rad) and the gains are the ones applied at this step.
 
     e = z - z_m (rad, rad/s); in_deadzone: the dead-zone test held (|e| <= epsilon, or
     |e| / m <= epsilon_n for the normalised laws; on the filtered signals when
@@ -85,7 +101,8 @@ class MracOutput:
 
 
 class AdaptiveLaw:
-    """Base of the adaptive laws: reference model, dead zone, projection, modifications.
+    """
+    Base of the adaptive laws: reference model, dead zone, projection, modifications.
 
     A subclass chooses its structure with class attributes: ``kz_mask`` (which entries of K_z
     adapt), ``uses_kr`` (reference feedforward), ``uses_ki`` (integral feedback) and
@@ -96,6 +113,7 @@ class AdaptiveLaw:
     settings : MracSettings, optional
     design : MracDesign, optional
         Default ``design_mrac()`` (forward-c.g. design, Q_lyap = I).
+
     """
 
     name = 'base'

@@ -1,4 +1,19 @@
-"""Smooth projection operator (Lavretsky & Gibson, arXiv:1112.4232; Lavretsky & Wise 2013, ch. 11).
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Smooth projection operator (Lavretsky & Gibson, arXiv:1112.4232; Lavretsky & Wise 2013, ch. 11).
 
 Convex bound function f(theta) = ((1 + eps_p) |theta|^2 - theta_max^2) / (eps_p theta_max^2):
 f <= 0 inside the ball |theta| <= theta_max / sqrt(1 + eps_p), f = 1 on |theta| = theta_max.
@@ -26,7 +41,8 @@ def bound_function(theta: np.ndarray, theta_max: float, eps_p: float) -> tuple[f
 
 def project(theta: np.ndarray, y: np.ndarray, theta_max: float,
             eps_p: float = 0.1) -> tuple[np.ndarray, bool]:
-    """Proj(theta, y): the update direction ``y`` with its outward part removed near the bound.
+    """
+    Proj(theta, y): the update direction ``y`` with its outward part removed near the bound.
 
     Returns (projected y, whether the projection was active).
     """
@@ -40,7 +56,8 @@ def project(theta: np.ndarray, y: np.ndarray, theta_max: float,
 
 def euler_step(theta: np.ndarray, rate: np.ndarray, dt_s: float, theta_max: float,
                eps_p: float = 0.1) -> tuple[np.ndarray, bool]:
-    """theta + dt Proj(theta, rate), then radially clipped to |theta| <= theta_max.
+    """
+    Advance theta by dt Proj(theta, rate), then clip it radially to |theta| <= theta_max.
 
     Returns (new theta, whether projection or clipping acted).
     """

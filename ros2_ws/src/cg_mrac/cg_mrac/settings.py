@@ -1,3 +1,17 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Tunables of the adaptive laws, with ranges and units (declared once, used by code and node)."""
 from __future__ import annotations
 
@@ -13,7 +27,8 @@ MODIFICATIONS = ('none', 'sigma', 'e')
 
 @dataclass(frozen=True)
 class MracSettings:
-    """Adaptation gains, dead zones, projection bounds and modifications of the adaptive laws.
+    """
+    Adaptation gains, dead zones, projection bounds and modifications of the adaptive laws.
 
     The default tuning meets the paper's Figure 3 at aft c.g. (square wave +/-0.05 rad, 20 s) and
     keeps the MRAC out of the loop at forward c.g. (see tests/test_paper_reproduction.py).

@@ -1,24 +1,37 @@
-"""The law variants: structure, normalisation, integral feedback, modifications, bounds, errors."""
-import numpy as np
-import pytest
-from hypothesis import given, settings, strategies as st
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
 
+"""The law variants: structure, normalisation, integral feedback, modifications, bounds, errors."""
 from cg_baseline.controller import BaselineController
 from cg_baseline.design import design_baseline
 from cg_mrac.design import design_mrac
-from cg_mrac.laws import (LAWS, AlphaOnlyMrac, IntegralMrac, NormalisedAlphaOnlyMrac,
-                          NormalisedMrac, PaperMrac, make_law)
+from cg_mrac.laws import (AlphaOnlyMrac, IntegralMrac, LAWS, make_law, NormalisedAlphaOnlyMrac,
+                          NormalisedMrac, PaperMrac)
 from cg_mrac.projection import euler_step
 from cg_mrac.settings import MracSettings
 from cg_plant.admire import A_AFT, B_AFT
 from cg_plant.errors import ParameterError
 from cg_plant.plant import zoh
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
 
 DESIGN = design_mrac()
 
 
 def _original_paper_step(state, cfg, x, r, dt):
-    """The paper law exactly as first committed (reference for the bit-for-bit check)."""
+    """Step the paper law exactly as first committed (reference for the bit-for-bit check)."""
     K_z, K_r, z_m = state
     d = DESIGN
     z = d.T @ x
@@ -178,7 +191,8 @@ def test_sigma_modification_bounds_the_drift_of_a_persistent_bias():
 
 @pytest.mark.parametrize('name', ['normalised'])
 def test_gains_reach_model_matching_values_in_the_matched_case(name):
-    """Aft c.g. with B's force row zeroed satisfies the matching conditions.
+    """
+    Aft c.g. with B's force row zeroed satisfies the matching conditions.
 
     The residual A_z - B_z K_z - A_m at the adapted gains falls to a tenth of its initial value.
     """

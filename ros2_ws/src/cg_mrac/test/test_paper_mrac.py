@@ -1,14 +1,27 @@
-"""The paper's robust MRAC: design matrices, projection operator and the update law."""
-import numpy as np
-import pytest
-from hypothesis import given, settings, strategies as st
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
 
+"""The paper's robust MRAC: design matrices, projection operator and the update law."""
 from cg_baseline.design import design_baseline
 from cg_mrac.design import design_mrac
-from cg_mrac.laws import PaperMrac, make_law
+from cg_mrac.laws import make_law, PaperMrac
 from cg_mrac.projection import bound_function, euler_step, project
 from cg_mrac.settings import MracSettings
 from cg_plant.errors import ParameterError
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
 
 
 def test_transform_and_reference_model_structure():

@@ -1,4 +1,19 @@
-"""ADMIRE pitch-axis matrices at the forward and aft c.g. (the paper, eqs. (2)-(3)).
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+ADMIRE pitch-axis matrices at the forward and aft c.g. (the paper, eqs. (2)-(3)).
 
 State x = [alpha, q] (rad, rad/s), input u = elevator deflection (rad), output y = alpha.
 The c.g. position s is normalised: s = 0 is the most forward c.g., s = 1 the most aft; in
@@ -6,9 +21,8 @@ between A and B are interpolated linearly (the paper gives only the two end poin
 """
 from __future__ import annotations
 
-import numpy as np
-
 from cg_plant.validation import check_scalar
+import numpy as np
 
 __all__ = ['A_AFT', 'A_FWD', 'B_AFT', 'B_FWD', 'C_ALPHA', 'pitch_model']
 

@@ -1,4 +1,19 @@
-"""Node-level tunables that are not part of the control problem: time mode, rates, timeouts.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Node-level tunables that are not part of the control problem: time mode, rates, timeouts.
 
 ``PlantNodeSettings`` are the plant node's run parameters (lock-step / real-time, run length,
 fault timeouts); ``SampleTimeSettings`` gives the controller and reference nodes the sample time

@@ -1,4 +1,19 @@
-"""Discrete-time simulation of the pitch plant: exact ZOH, c.g. schedule, noise, elevator limit.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Discrete-time simulation of the pitch plant: exact ZOH, c.g. schedule, noise, elevator limit.
 
 One step of the plant advances x_k -> x_{k+1} with the input held constant over [t_k, t_k + dt]:
 x_{k+1} = Ad(s_k) x_k + Bd(s_k) u_k, with (Ad, Bd) = ZOH of (A(s_k), B(s_k)) and s_k = s(t_k).
@@ -8,18 +23,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-import scipy.linalg
-
 from cg_plant.admire import pitch_model
 from cg_plant.schedule import CgSchedule, ConstantCg
 from cg_plant.validation import as_finite_array, check_scalar
+import numpy as np
+import scipy.linalg
 
 __all__ = ['PitchPlant', 'PlantStep', 'saturate', 'zoh']
 
 
 def zoh(A: np.ndarray, B: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation of (A, B) for sample time ``dt_s`` (s).
+    """
+    Exact zero-order-hold discretisation of (A, B) for sample time ``dt_s`` (s).
 
     Uses the block matrix exponential expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]].
     """
@@ -27,7 +42,8 @@ def zoh(A: np.ndarray, B: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarr
     B = np.asarray(B, dtype=float)
     n, m = B.shape
     if A.shape != (n, n):
-        raise ValueError(f'Incompatible dimensions of A matrix; expected {(n, n)} but found {A.shape}')
+        raise ValueError(f'Incompatible dimensions of A matrix; expected {(n, n)} but found '
+                         f'{A.shape}')
     dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
@@ -52,7 +68,8 @@ class PlantStep:
 
 
 class PitchPlant:
-    """The ADMIRE pitch plant with a scheduled c.g., simulated with exact ZOH.
+    """
+    The ADMIRE pitch plant with a scheduled c.g., simulated with exact ZOH.
 
     Parameters
     ----------
@@ -68,6 +85,7 @@ class PitchPlant:
         Seed of the noise generator (numpy default_rng).
     u_limit_rad : float, optional
         Elevator position limit (rad); None or 0 for none.
+
     """
 
     def __init__(self, dt_s: float, schedule: CgSchedule | None = None, x0=(0.0, 0.0),
@@ -94,7 +112,7 @@ class PitchPlant:
 
     @property
     def t_s(self) -> float:
-        """Simulation time of the current state (s)."""
+        """Return the simulation time of the current state (s)."""
         return self.k * self.dt_s
 
     def cg_position(self) -> float:

@@ -1,4 +1,19 @@
-"""The plant simulator node: owns simulation time, publishes /clock, /plant/state, /plant/applied.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The plant simulator node: owns simulation time, publishes /clock, /plant/state, /plant/applied.
 
 Per step k (t_k = k * dt_ns), as in ``cg_bringup.simulator``: ``PitchPlant.measure()`` gives y_k,
 published on /plant/state; when u_bl and u_ad stamped t_k are in, ``PitchPlant.step(u_bl + u_ad)``
@@ -39,7 +54,8 @@ WATCHDOG_PERIOD_S = 0.02
 
 
 class LatencyStats:
-    """Step-to-control latency samples (s) and missed deadlines of the real-time mode.
+    """
+    Step-to-control latency samples (s) and missed deadlines of the real-time mode.
 
     Latency of step k: from publishing y_k to the arrival of the last of u_bl_k, u_ad_k (late
     arrivals included). A deadline is missed when they are not both in by the next tick.
@@ -340,7 +356,8 @@ class PlantNode(Node):
 
     # ---- live parameters --------------------------------------------------------------
     def _on_plant_change(self, settings: PlantSettings, changed: frozenset) -> None:
-        """Apply live plant settings from the next step.
+        """
+        Apply live plant settings from the next step.
 
         c.g. schedule and elevator limit are swapped in; a noise change rebuilds the plant at
         the same state, restarting the noise sequence from ``seed``.

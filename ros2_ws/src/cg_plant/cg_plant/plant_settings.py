@@ -1,3 +1,17 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Plant tunables (flat, so that each is one ROS parameter of the plant node)."""
 from __future__ import annotations
 
@@ -12,7 +26,8 @@ __all__ = ['PlantSettings']
 
 @dataclass(frozen=True)
 class PlantSettings:
-    """Sample time, c.g. schedule, sensor noise and elevator limit of the simulated plant.
+    """
+    Sample time, c.g. schedule, sensor noise and elevator limit of the simulated plant.
 
     c.g. schedule: 'constant' holds cg_s_start; 'linear' drifts from cg_s_start at cg_t_start_s to
     cg_s_end at cg_t_end_s (fuel burn); 'step' jumps from cg_s_start to cg_s_end at cg_t_start_s
@@ -50,7 +65,7 @@ class PlantSettings:
         return int(round(self.dt_s * 1e9))
 
     def schedule(self) -> CgSchedule:
-        """The c.g. schedule these settings describe."""
+        """Return the c.g. schedule these settings describe."""
         if self.cg_schedule == 'linear':
             return LinearDriftCg(self.cg_s_start, self.cg_s_end, self.cg_t_start_s,
                                  self.cg_t_end_s)
@@ -59,7 +74,7 @@ class PlantSettings:
         return ConstantCg(self.cg_s_start)
 
     def make_plant(self) -> PitchPlant:
-        """A fresh plant at x = 0 with these settings."""
+        """Return a fresh plant at x = 0 with these settings."""
         return PitchPlant(self.dt_s, self.schedule(),
                           noise_std=(self.noise_alpha_rad, self.noise_q_rad_s), seed=self.seed,
                           u_limit_rad=self.u_limit_rad or None)

@@ -1,4 +1,19 @@
-"""Messages <-> numpy at the node boundary: stamped JointState named vectors, stamps, diagnostics.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Messages <-> numpy at the node boundary: stamped JointState named vectors, stamps, diagnostics.
 
 A sample travels as sensor_msgs/JointState with ``name`` = ``interfaces.FIELDS[topic]`` and
 ``position`` = the values (SI units), ``header.stamp`` = its simulation time t_k = k * dt_ns.
@@ -60,7 +75,8 @@ class VectorWriter:
 
 
 def read_vector(topic: str, msg: JointState) -> np.ndarray:
-    """Return the values of a named-vector JointState on ``topic``; raise if malformed.
+    """
+    Return the values of a named-vector JointState on ``topic``; raise if malformed.
 
     Returns
     -------

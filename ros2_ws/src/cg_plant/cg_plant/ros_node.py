@@ -1,4 +1,19 @@
-"""What every node of the graph shares: QoS profiles, the Jazzy main() shape, a start-up guard.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What every node of the graph shares: QoS profiles, the Jazzy main() shape, a start-up guard.
 
 ``run(make_node)`` creates the node, spins it until it finishes (``node.exit_code`` set) or
 SIGINT/SIGTERM arrives, and shuts down without a traceback: the signals set a flag checked
@@ -51,7 +66,8 @@ def subscriber_qos(topic: str, *, history: bool = True) -> QoSProfile:
 
 
 def make_executor() -> Executor:
-    """Return the executor of the graph's nodes.
+    """
+    Return the executor of the graph's nodes.
 
     rclpy's EventsExecutor (C++ event queue, much less overhead per message) unless
     ``CG_MRAC_EXECUTOR=single`` asks for the SingleThreadedExecutor.
@@ -73,7 +89,8 @@ class _StopFlag:
 
 
 def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Create the node with ``make_node``, spin it, shut down cleanly; return the exit code.
+    """
+    Create the node with ``make_node``, spin it, shut down cleanly; return the exit code.
 
     SIGINT and SIGTERM set a flag that ends the spin loop (within SPIN_TIMEOUT_S); the node then
     logs its summary (``on_shutdown``) while the context is still valid, and is destroyed.

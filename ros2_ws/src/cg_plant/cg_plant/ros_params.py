@@ -1,4 +1,19 @@
-"""ROS parameters declared from a settings dataclass (``cg_plant.settings``) and kept current.
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+ROS parameters declared from a settings dataclass (``cg_plant.settings``) and kept current.
 
 ``SettingsParameters(node, settings)`` declares one ROS parameter per field, with a
 ParameterDescriptor built from the field's ``SettingSpec`` (description + unit, range,
@@ -83,7 +98,8 @@ def _to_ros(value: Any) -> Any:
 
 
 class SettingsParameters:
-    """The ROS parameters of one settings dataclass on one node.
+    """
+    The ROS parameters of one settings dataclass on one node.
 
     Parameters
     ----------

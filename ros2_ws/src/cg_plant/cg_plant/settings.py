@@ -1,7 +1,22 @@
-"""Typed settings records whose fields carry range, unit and description (one source of truth).
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
 
-Each package describes its tunables as a frozen dataclass built with ``setting(...)``. The pure code
-validates with ``validate_settings``; the nodes turn the same metadata into ROS parameter
+"""
+Typed settings records whose fields carry range, unit and description (one source of truth).
+
+Each package describes its tunables as a frozen dataclass built with ``setting(...)``. The pure
+code validates with ``validate_settings``; the nodes turn the same metadata into ROS parameter
 descriptors, and the README's parameter table is generated from those declarations.
 """
 from __future__ import annotations
@@ -33,7 +48,7 @@ class SettingSpec:
 def setting(default: Any, description: str, *, unit: str = '', lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, choices: tuple[str, ...] | None = None,
             read_only: bool = False, fixed_length: bool = True) -> Any:
-    """A dataclass field whose metadata holds a ``SettingSpec``."""
+    """Return a dataclass field whose metadata holds a ``SettingSpec``."""
     spec = SettingSpec(description=description, unit=unit, lo=lo, hi=hi, lo_open=lo_open,
                        choices=choices, read_only=read_only, fixed_length=fixed_length)
     if isinstance(default, (list, tuple)):
@@ -92,7 +107,8 @@ def _check_value(name: str, value: Any, default: Any, spec: SettingSpec) -> Any:
 
 
 def validate_settings(obj: Any) -> None:
-    """Check every field of a settings dataclass against its spec; normalise numeric types.
+    """
+    Check every field of a settings dataclass against its spec; normalise numeric types.
 
     Raises ParameterError naming the field, the value found and what was expected.
     """

@@ -1,18 +1,32 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Input checks with messages that name the argument and say expected vs found."""
 from __future__ import annotations
 
 import math
 from typing import Any
 
-import numpy as np
-
 from cg_plant.errors import DimensionError, ParameterError
+import numpy as np
 
 __all__ = ['as_finite_array', 'check_scalar']
 
 
 def as_finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """Return ``value`` as a float array of ``shape``; raise if the shape or any entry is bad.
+    """
+    Return ``value`` as a float array of ``shape``; raise if the shape or any entry is bad.
 
     A 1-D input of the right size is accepted for an (n, 1) or (1, n) shape.
     """

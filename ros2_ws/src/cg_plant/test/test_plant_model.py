@@ -1,13 +1,26 @@
-"""ADMIRE model, c.g. schedules and the ZOH plant against independent checks."""
-import numpy as np
-import pytest
-from scipy.integrate import solve_ivp
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
 
+"""ADMIRE model, c.g. schedules and the ZOH plant against independent checks."""
 from cg_plant.admire import A_AFT, A_FWD, B_AFT, B_FWD, pitch_model
 from cg_plant.errors import DimensionError, ParameterError
 from cg_plant.plant import PitchPlant, saturate, zoh
 from cg_plant.plant_settings import PlantSettings
-from cg_plant.schedule import ConstantCg, LinearDriftCg, StepCg, make_schedule
+from cg_plant.schedule import ConstantCg, LinearDriftCg, make_schedule, StepCg
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
 
 
 def test_paper_matrices():
@@ -50,7 +63,8 @@ def test_plant_trajectory_matches_ode_over_many_steps():
         plant.step(u)
     x = np.zeros(2)
     for u in u_of_k:
-        x = solve_ivp(lambda t, x: A @ x + B[:, 0] * u, (0, dt), x, rtol=1e-12, atol=1e-14).y[:, -1]
+        x = solve_ivp(lambda t, x: A @ x + B[:, 0] * u, (0, dt), x, rtol=1e-12,
+                      atol=1e-14).y[:, -1]
     np.testing.assert_allclose(plant.x, x, rtol=1e-8, atol=1e-12)
     assert plant.t_s == pytest.approx(2.0)
 
@@ -130,4 +144,3 @@ def test_plant_settings_validation():
         PlantSettings(seed=1.5)
     with pytest.raises(ValueError, match='cg_t_end_s'):
         PlantSettings(cg_schedule='linear', cg_t_start_s=10.0, cg_t_end_s=5.0)
-
