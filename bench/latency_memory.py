@@ -2,10 +2,10 @@
 
 Feeds ``cg_plant.plant_node.LatencyStats`` the calls a 1 kHz real-time run makes (one
 ``published`` and two ``answered`` per step) for ``--minutes`` and prints the memory it holds
-(tracemalloc) and the process RSS growth. Run it with a source tree first on PYTHONPATH to
-compare a patched copy (see ``ab_tree.py``)::
+(tracemalloc) and the process RSS growth. ``--tree DIR`` imports the plant from a copy of
+``ros2_ws/src`` (e.g. one with a proposal applied) instead of the workspace::
 
-    ./run.sh exec python bench/latency_memory.py --minutes 10
+    ./run.sh exec python bench/latency_memory.py --minutes 10 [--tree /tmp/b]
 """
 from __future__ import annotations
 
@@ -47,7 +47,13 @@ def main(argv: list[str] | None = None) -> None:
     """Command line."""
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--minutes', type=float, default=10.0)
-    print(json.dumps(measure(p.parse_args(argv).minutes)))
+    p.add_argument('--tree', help='a copy of ros2_ws/src to import cg_plant from')
+    a = p.parse_args(argv)
+    if a.tree:
+        import os
+        import sys
+        sys.path.insert(0, os.path.join(a.tree, 'cg_plant'))
+    print(json.dumps(measure(a.minutes)))
 
 
 if __name__ == '__main__':

@@ -14,7 +14,8 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_test_one():
     head = (ROOT / 'README.md').read_text().splitlines()[:8]
     assert './run.sh demo' in '\n'.join(head) and './run.sh test' in '\n'.join(head)
     ci = (ROOT / '.ci' / 'run').read_text()
-    assert re.search(r'^\./run\.sh test$', ci, re.M)
+    readme_cmd = next(line for line in head if line.startswith('./run.sh test'))
+    assert readme_cmd in ci.splitlines()
 
 
 def test_requirements_are_pinned():

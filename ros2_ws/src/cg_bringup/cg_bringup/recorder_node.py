@@ -57,6 +57,9 @@ from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['EXTRA_TOPICS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main', 'message_class']
 
+#: Sleep between polls when nothing was queued (s): at 21 k msg/s that is ~40 messages.
+IDLE_SLEEP_S = 0.002
+
 #: Recorded by default besides the graph's own topics.
 EXTRA_TOPICS = {'/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
                 '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
@@ -361,7 +364,11 @@ def main(args=None) -> int:
     try:
         while not stop['flag'] and rclpy.ok():
             if node.poll() == 0:
-                executor.spin_once(timeout_sec=0.05)
+                # Idle: serve the timers, then let messages gather in the reader histories
+                # (queue_depth deep) so that the next poll takes a batch; waking per message
+                # costs a SingleThreadedExecutor wait-set rebuild each time.
+                executor.spin_once(timeout_sec=0.0)
+                time.sleep(IDLE_SLEEP_S)
         node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -60,6 +60,11 @@ class PlantNodeSettings:
     wait_for: str = setting('', 'Comma-separated names of extra nodes (e.g. recorder) that '
                             'must subscribe /plant/state or /plant/applied before step 0',
                             read_only=True)
+    wait_for_settle_s: float = setting(3.0, 'Wall time the plant still waits, once every node '
+                                       'in wait_for is up, before step 0: DDS discovery between '
+                                       'the other publishers and e.g. the recorder completes '
+                                       'in the meantime', unit='s', lo=0.0, hi=60.0,
+                                       read_only=True)
     diagnostics_period_s: float = setting(1.0, 'Period of the /diagnostics status', unit='s',
                                           lo=0.05, hi=60.0, read_only=True)
 

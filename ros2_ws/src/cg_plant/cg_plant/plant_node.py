@@ -30,6 +30,7 @@ rejected and counted, and the last good value stands in for them.
 """
 from __future__ import annotations
 
+from array import array
 import time
 
 from cg_plant.interfaces import NODE_NAMES
@@ -62,7 +63,9 @@ class LatencyStats:
     """
 
     def __init__(self) -> None:
-        self.samples: list[float] = []
+        # array('d'): 8 bytes a sample; a list of floats costs ~32 (pointer + float object),
+        # ~19 MiB more RSS over 10 min at 1 kHz.
+        self.samples = array('d')
         self.missed = 0
         self.ticks = 0
         self.max_tick_late_s = 0.0
@@ -85,7 +88,7 @@ class LatencyStats:
 
     def summary(self) -> list[tuple[str, object]]:
         """Key/values in microseconds (mean, p50, p99, max) plus the deadline counts."""
-        lat = np.array(self.samples) * 1e6 if self.samples else np.zeros(1)
+        lat = np.frombuffer(self.samples) * 1e6 if len(self.samples) else np.zeros(1)
         return [('latency_mean_us', round(float(lat.mean()), 1)),
                 ('latency_p50_us', round(float(np.percentile(lat, 50)), 1)),
                 ('latency_p99_us', round(float(np.percentile(lat, 99)), 1)),
@@ -109,6 +112,7 @@ class PlantNode(Node):
         self.exit_code: int | None = None
         self._started = False
         self._created_wall = time.monotonic()
+        self._all_up_wall: float | None = None
         self._state_wall = 0.0
         self._u_bl: float | None = None   # inputs stamped t_k (lock-step), None = not yet in
         self._u_ad: float | None = None
@@ -271,7 +275,13 @@ class PlantNode(Node):
         cfg = self.run_params.settings
         if not self._started:
             missing = self._missing_nodes()
-            if not missing:
+            if not missing and cfg.extra_nodes():
+                # The plant sees the extra node (recorder) subscribed, but the other publishers
+                # (baseline, reference, MRAC) may match it a little later: give discovery time.
+                self._all_up_wall = self._all_up_wall or now
+                if now - self._all_up_wall >= cfg.wait_for_settle_s:
+                    self._start()
+            elif not missing:
                 self._start()
             elif now - self._created_wall > cfg.start_timeout_s:
                 self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after '
