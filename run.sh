@@ -15,7 +15,7 @@ find_python() {
   for py in "${PYTHON:-}" python3.12 python3.11 python3.13 python3; do
     [ -n "$py" ] || continue
     if command -v "$py" >/dev/null 2>&1 &&
-       "$py" -c 'import sys; sys.exit(0 if (3, 11) <= sys.version_info[:2] <= (3, 13) else 1)'; then
+       "$py" -c 'import sys; sys.exit(0 if (3, 11) <= sys.version_info[:2] <= (3, 13) else 1)' 2>/dev/null; then
       echo "$py"; return 0
     fi
   done
