@@ -6,7 +6,6 @@ whether it was met. Nothing here imports rclpy, so the orchestrating process sta
 """
 from __future__ import annotations
 
-import fcntl
 import json
 import math
 import os
@@ -18,34 +17,14 @@ import time
 from dataclasses import dataclass
 from typing import Iterable, Optional, Sequence
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from dds_domain import claim_domain_id  # noqa: E402 (repo root: shared with conftest.py)
+
 __all__ = ['BENCH_DIR', 'REPO_ROOT', 'Row', 'percentile', 'print_table', 'read_json_line',
            'ros_env', 'rss_kb', 'spawn', 'stop', 'wait_json']
 
 BENCH_DIR = os.path.dirname(os.path.abspath(__file__))
 REPO_ROOT = os.path.dirname(BENCH_DIR)
-
-_DOMAIN_LOCK = None
-
-
-def _claim_domain_id() -> int:
-    """Take a free ROS_DOMAIN_ID (same lock files as the test suite's conftest.py)."""
-    global _DOMAIN_LOCK
-    if _DOMAIN_LOCK is not None:
-        return int(os.environ['ROS_DOMAIN_ID'])
-    lock_dir = os.path.join(tempfile.gettempdir(), 'cg_mrac_domains')
-    os.makedirs(lock_dir, exist_ok=True)
-    start = (os.getpid() * 7) % 100
-    for i in range(100):
-        domain = 1 + (start + i) % 100
-        handle = open(os.path.join(lock_dir, f'{domain}.lock'), 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _DOMAIN_LOCK = handle  # held until this process exits
-        return domain
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 for this bench run')
 
 
 def ros_env() -> dict[str, str]:
@@ -54,7 +33,7 @@ def ros_env() -> dict[str, str]:
     Also sets them in ``os.environ`` so in-process rclpy use (``run_graph``) shares them.
     """
     if 'CG_BENCH_DOMAIN' not in os.environ:
-        os.environ['ROS_DOMAIN_ID'] = str(_claim_domain_id())
+        os.environ['ROS_DOMAIN_ID'] = str(claim_domain_id())
         os.environ['CG_BENCH_DOMAIN'] = os.environ['ROS_DOMAIN_ID']
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         home = tempfile.mkdtemp(prefix='cg_bench_ros_home_')
