@@ -24,7 +24,8 @@ from __future__ import annotations
 
 from cg_bringup.reference import reference_value, ReferenceSettings
 from cg_plant.node_settings import SampleTimeSettings
-from cg_plant.ros_messages import diagnostic_array, stamp_to_ns, VectorWriter
+from cg_plant.cdr_vector import decode_joint_state, MessageError
+from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -47,7 +48,7 @@ class ReferenceNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
         self.create_subscription(JointState, '/plant/state', self._on_state,
-                                 subscriber_qos('/plant/state', history=False))
+                                 subscriber_qos('/plant/state', history=False), raw=True)
         self.create_timer(1.0, self._publish_status)
         self.get_logger().info(f'reference ready: {self.params.settings}')
 
@@ -56,8 +57,13 @@ class ReferenceNode(Node):
         self._pub.publish(self._out.fill(t_ns, (r,)))
         self._next_ns = t_ns + 1
 
-    def _on_state(self, msg: JointState) -> None:
-        t_ns = stamp_to_ns(msg.header.stamp)  # only the stamp is used: r depends on t alone
+    def _on_state(self, data: bytes) -> None:
+        try:  # only the stamp is used: r depends on t alone
+            t_ns = decode_joint_state(data)[0]
+        except MessageError as err:
+            self.get_logger().warn(f'/plant/state: unreadable message skipped: {err}',
+                                   throttle_duration_sec=1.0)
+            return
         if t_ns >= self._next_ns:
             self._publish_r(t_ns)
         ahead = t_ns + self.sample_time.settings.dt_ns

@@ -24,7 +24,7 @@ goes on.
 from __future__ import annotations
 
 from cg_plant.node_settings import SampleTimeSettings
-from cg_plant.ros_messages import diagnostic_array, MessageError, read_vector, stamp_to_ns
+from cg_plant.ros_messages import diagnostic_array, MessageError, read_vector
 from cg_plant.ros_node import publisher_qos, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from cg_plant.sample_pairing import SamplePairing
@@ -53,10 +53,11 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
         # /plant/state without history: a restarted controller starts from the current sample.
+        # raw=True: the callbacks get the serialised bytes (cdr_vector, much cheaper to parse).
         self.create_subscription(JointState, '/plant/state', self._on_state,
-                                 subscriber_qos('/plant/state', history=False))
+                                 subscriber_qos('/plant/state', history=False), raw=True)
         self.create_subscription(JointState, '/reference', self._on_reference,
-                                 subscriber_qos('/reference'))
+                                 subscriber_qos('/reference'), raw=True)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_status)
 
     @property
@@ -72,29 +73,27 @@ class ControllerNode(Node):
         """Extra key/values of the /diagnostics status (subclass may extend)."""
         return []
 
-    def _on_state(self, msg: JointState) -> None:
-        t_ns = stamp_to_ns(msg.header.stamp)
+    def _on_state(self, data: bytes) -> None:
         try:
-            y = read_vector('/plant/state', msg)
+            t_ns, y = read_vector('/plant/state', data)
             self._last_y = y
         except MessageError as err:
             self._reject('/plant/state', err)
-            if self._last_y is None:
+            if self._last_y is None or err.t_ns is None:
                 return
-            y = self._last_y
+            t_ns, y = err.t_ns, self._last_y
         self.pairing.add_state(t_ns, y)
         self._run_ready()
 
-    def _on_reference(self, msg: JointState) -> None:
-        t_ns = stamp_to_ns(msg.header.stamp)
+    def _on_reference(self, data: bytes) -> None:
         try:
-            r = float(read_vector('/reference', msg)[0])
-            self._last_r = r
+            t_ns, values = read_vector('/reference', data)
+            r = self._last_r = float(values[0])
         except MessageError as err:
             self._reject('/reference', err)
-            if self._last_r is None:
+            if self._last_r is None or err.t_ns is None:
                 return
-            r = self._last_r
+            t_ns, r = err.t_ns, self._last_r
         self.pairing.add_reference(t_ns, r)
         self._run_ready()
 

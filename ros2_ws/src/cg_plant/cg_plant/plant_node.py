@@ -36,8 +36,8 @@ import time
 from cg_plant.interfaces import NODE_NAMES
 from cg_plant.node_settings import PlantNodeSettings
 from cg_plant.plant_settings import PlantSettings
-from cg_plant.ros_messages import (diagnostic_array, MessageError, ns_to_stamp, read_vector,
-                                   stamp_to_ns, VectorWriter)
+from cg_plant.ros_messages import (clock_bytes, diagnostic_array, MessageError, read_vector,
+                                   VectorWriter)
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -128,7 +128,6 @@ class PlantNode(Node):
         self._run_wall0 = 0.0
         self._state = VectorWriter('/plant/state')
         self._applied = VectorWriter('/plant/applied')
-        self._clock_msg = Clock()
         self._pub_state = self.create_publisher(JointState, '/plant/state',
                                                 publisher_qos('/plant/state'))
         self._pub_applied = self.create_publisher(JointState, '/plant/applied',
@@ -136,11 +135,12 @@ class PlantNode(Node):
         self._pub_clock = self.create_publisher(Clock, '/clock', publisher_qos('/clock'))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
+        # Serialised in and out (cdr_vector): no rclpy message conversions on the step path.
         self.create_subscription(JointState, '/baseline/output', self._on_baseline,
-                                 subscriber_qos('/baseline/output'))
+                                 subscriber_qos('/baseline/output'), raw=True)
         if run_cfg.mrac_enabled:
             self.create_subscription(JointState, '/mrac/output', self._on_mrac,
-                                     subscriber_qos('/mrac/output'))
+                                     subscriber_qos('/mrac/output'), raw=True)
         self._watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watch)
         self.create_timer(run_cfg.diagnostics_period_s, self.publish_status)
         self.get_logger().info(
@@ -185,18 +185,19 @@ class PlantNode(Node):
         self._publish_state()
 
     # ---- inputs -----------------------------------------------------------------------
-    def _read(self, topic: str, msg: JointState, last_good: float) -> float:
+    def _read(self, topic: str, data: bytes, last_good: float) -> tuple[int | None, float]:
+        """Return (stamp, first value) of an input; (stamp or None, ``last_good``) if malformed."""
         try:
-            return float(read_vector(topic, msg)[0])
+            t_ns, values = read_vector(topic, data)
+            return t_ns, float(values[0])
         except MessageError as err:
             self.rejected[topic] += 1
             self.get_logger().warn(f'rejected message #{self.rejected[topic]} on {topic}: {err}; '
                                    f'holding {last_good}', throttle_duration_sec=1.0)
-            return last_good
+            return err.t_ns, last_good
 
-    def _on_baseline(self, msg: JointState) -> None:
-        t_ns = stamp_to_ns(msg.header.stamp)
-        value = self._read('/baseline/output', msg, self._good_bl)
+    def _on_baseline(self, data: bytes) -> None:
+        t_ns, value = self._read('/baseline/output', data, self._good_bl)
         self._good_bl = value
         self._bl_seen = time.monotonic()
         if self.realtime:
@@ -206,9 +207,8 @@ class PlantNode(Node):
             self._bl_wall = time.monotonic()
             self._try_step()
 
-    def _on_mrac(self, msg: JointState) -> None:
-        t_ns = stamp_to_ns(msg.header.stamp)
-        value = self._read('/mrac/output', msg, self._good_ad)
+    def _on_mrac(self, data: bytes) -> None:
+        t_ns, value = self._read('/mrac/output', data, self._good_ad)
         self._good_ad = value
         self._ad_seen = time.monotonic()
         if self.realtime:
@@ -225,8 +225,7 @@ class PlantNode(Node):
     def _publish_state(self) -> None:
         y = self.plant.measure()
         self._u_bl = self._u_ad = None
-        self._clock_msg.clock = ns_to_stamp(self.t_ns)
-        self._pub_clock.publish(self._clock_msg)
+        self._pub_clock.publish(clock_bytes(self.t_ns))
         self._state_wall = time.monotonic()
         self._pub_state.publish(self._state.fill(self.t_ns, y))
         if self.realtime:

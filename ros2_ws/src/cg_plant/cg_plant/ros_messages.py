@@ -17,6 +17,10 @@ Messages <-> numpy at the node boundary: stamped JointState named vectors, stamp
 
 A sample travels as sensor_msgs/JointState with ``name`` = ``interfaces.FIELDS[topic]`` and
 ``position`` = the values (SI units), ``header.stamp`` = its simulation time t_k = k * dt_ns.
+The graph's nodes publish and take these in serialised form (``cdr_vector``: rclpy publishes
+``bytes`` and hands ``bytes`` to ``raw=True`` subscriptions), which skips rclpy's conversions
+between Python objects and C structs, the larger part of a node's CPU per step. On the wire they
+are ordinary JointState messages: any ROS tool reads and sends them.
 ``read_vector`` rejects a message whose names or length differ from the topic's fields or whose
 values are NaN/inf, raising ``MessageError`` (the node counts it and holds the last good value).
 """
@@ -26,20 +30,17 @@ import math
 from typing import Iterable, Sequence
 
 from builtin_interfaces.msg import Time
+from cg_plant.cdr_vector import encode_time_message, MessageError, VectorCodec
 from cg_plant.interfaces import FIELDS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-__all__ = ['MessageError', 'VectorWriter', 'diagnostic_array', 'ns_to_stamp', 'read_vector',
-           'stamp_to_ns']
+__all__ = ['MessageError', 'VectorWriter', 'clock_bytes', 'diagnostic_array', 'ns_to_stamp',
+           'read_vector', 'stamp_to_ns']
 
 _NS = 1_000_000_000
-
-
-class MessageError(ValueError):
-    """A received message does not hold the topic's named, finite fields."""
+_CODECS = {topic: VectorCodec(fields) for topic, fields in FIELDS.items()}
 
 
 def ns_to_stamp(t_ns: int) -> Time:
@@ -53,47 +54,49 @@ def stamp_to_ns(stamp: Time) -> int:
     return int(stamp.sec) * _NS + int(stamp.nanosec)
 
 
+def clock_bytes(t_ns: int) -> bytes:
+    """Return the serialised rosgraph_msgs/Clock at ``t_ns`` (publish it on /clock as is)."""
+    return encode_time_message(t_ns)
+
+
 class VectorWriter:
-    """Fills one reusable JointState for ``topic`` (names set once, values + stamp per sample)."""
+    """Serialises the samples of ``topic``: ``fill`` returns the JointState bytes to publish."""
 
     def __init__(self, topic: str) -> None:
         self.topic = topic
         self.fields = FIELDS[topic]
-        self.msg = JointState()
-        self.msg.name = list(self.fields)
+        self._codec = _CODECS[topic]
 
-    def fill(self, t_ns: int, values: Sequence[float]) -> JointState:
-        """Return the message stamped ``t_ns`` holding ``values`` (one per field, in order)."""
-        if len(values) != len(self.fields):
-            raise MessageError(f'{self.topic} takes {len(self.fields)} values {self.fields}; '
-                               f'given {len(values)}')
-        t_ns = int(t_ns)
-        self.msg.header.stamp.sec = t_ns // _NS
-        self.msg.header.stamp.nanosec = t_ns % _NS
-        self.msg.position = [float(v) for v in values]
-        return self.msg
+    def fill(self, t_ns: int, values: Sequence[float]) -> bytes:
+        """Return the serialised sample stamped ``t_ns`` holding ``values`` (one per field)."""
+        try:
+            return self._codec.encode(t_ns, values)
+        except MessageError as err:
+            raise MessageError(f'{self.topic}: {err}') from None
 
 
-def read_vector(topic: str, msg: JointState) -> np.ndarray:
+def read_vector(topic: str, data: bytes) -> tuple[int, np.ndarray]:
     """
-    Return the values of a named-vector JointState on ``topic``; raise if malformed.
+    Return ``(t_ns, values)`` of a serialised named-vector JointState on ``topic``.
 
     Returns
     -------
-    numpy.ndarray, shape (len(FIELDS[topic]),)
+    t_ns : int
+        The sample's stamp (ns).
+    values : numpy.ndarray, shape (len(FIELDS[topic]),)
+
+    Raises
+    ------
+    MessageError
+        Not a JointState, other names or length than ``FIELDS[topic]``, or a NaN/inf value;
+        ``err.t_ns`` holds the stamp when it could be read.
 
     """
-    fields = FIELDS[topic]
-    values = msg.position
-    if len(values) != len(fields):
-        raise MessageError(f'{topic}: expected {len(fields)} values {list(fields)}; '
-                           f'found {len(values)}')
-    if len(msg.name) != len(fields) or tuple(msg.name) != fields:
-        raise MessageError(f'{topic}: expected names {list(fields)}; found {list(msg.name)}')
-    arr = np.array(values, dtype=float)
-    if not np.isfinite(arr).all():
-        raise MessageError(f'{topic}: non-finite value(s) {arr.tolist()}')
-    return arr
+    try:
+        t_ns, values = _CODECS[topic].decode(data)
+    except MessageError as err:
+        raise MessageError(f'{topic}: {err}', err.t_ns) from None
+    return t_ns, np.array(values, dtype=float)
 
 
 def _text(value: object) -> str:

@@ -1,0 +1,215 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The graph's named-vector JointState as CDR bytes: encode and decode without rclpy.
+
+Every per-step sample of the graph is a sensor_msgs/JointState with empty frame_id, ``name`` =
+the topic's fields, ``position`` = the values and empty velocity/effort (``ros_messages``).
+Publishing such a message as a Python object costs rclpy a conversion to C and a serialisation,
+and receiving one a deserialisation and a conversion to Python (Header, Time, a list of str and
+three arrays): most of a node's CPU per step (docs/benchmarks.md). rclpy also publishes ``bytes``
+and delivers ``bytes`` to a ``raw=True`` subscription, so the nodes exchange the serialised form
+directly: ``VectorCodec.encode`` fills a precomputed byte template (stamp and values only) and
+``decode`` parses with ``struct`` and validates as ``ros_messages.read_vector`` does.
+
+Wire format: plain CDR (XCDR1), little endian, encapsulation header ``00 01 00 00``, alignment
+relative to the end of that header, as rmw_fastrtps_cpp writes it. ``decode`` parses any
+well-formed JointState (big-endian too, a frame_id, non-empty velocity/effort are read past),
+and ignores the padding bytes, which Fast CDR does not zero.
+"""
+from __future__ import annotations
+
+import math
+import struct
+from typing import Sequence
+
+__all__ = ['MessageError', 'VectorCodec', 'decode_joint_state', 'encode_joint_state',
+           'encode_time_message']
+
+_NS = 1_000_000_000
+_ENCAPSULATION_LE = b'\x00\x01\x00\x00'  # CDR_LE
+_ENCAPSULATION_BE = b'\x00\x00\x00\x00'  # CDR_BE
+_HEADER = 4  # encapsulation bytes; CDR alignment counts from here
+
+
+class MessageError(ValueError):
+    """
+    A received sample is not the topic's named vector of finite values.
+
+    ``t_ns`` is the sample's stamp when the bytes got that far (the node can then stand the last
+    good value in for this sample), else None.
+    """
+
+    def __init__(self, message: str, t_ns: int | None = None) -> None:
+        super().__init__(message)
+        self.t_ns = t_ns
+
+
+def _pad(offset: int, align: int) -> int:
+    """Return ``offset`` (absolute) moved up to the next multiple of ``align`` past the header."""
+    rel = offset - _HEADER
+    return offset + (-rel) % align
+
+
+def _string(text: str) -> bytes:
+    raw = text.encode('utf-8') + b'\x00'
+    return struct.pack('<I', len(raw)) + raw
+
+
+def _strings_block(start: int, texts: Sequence[str]) -> bytes:
+    """CDR of ``sequence<string>`` written at absolute offset ``start`` (4-aligned)."""
+    out = bytearray(struct.pack('<I', len(texts)))
+    for text in texts:
+        pos = start + len(out)
+        out += b'\x00' * (_pad(pos, 4) - pos)
+        out += _string(text)
+    return bytes(out)
+
+
+def encode_joint_state(t_ns: int, names: Sequence[str], values: Sequence[float]) -> bytes:
+    """
+    Serialise a JointState (stamp ``t_ns`` ns, ``name``, ``position``) to CDR bytes.
+
+    frame_id, velocity and effort are empty; padding bytes are zero. ``t_ns`` must be >= 0 and
+    below 2**31 s.
+    """
+    return VectorCodec(tuple(names)).encode(t_ns, values)
+
+
+class VectorCodec:
+    """
+    Encode and decode the JointState named vector with fixed ``names`` (see module docstring).
+
+    ``encode`` copies a template made once for these names and writes the stamp and the values
+    into it, so the cost per message is two ``struct.pack_into`` calls.
+    """
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.names = tuple(names)
+        self.n = len(self.names)
+        if any('\x00' in name for name in self.names):
+            raise ValueError(f'names {list(self.names)}: a CDR string cannot hold a NUL')
+        head = bytearray(_ENCAPSULATION_LE + b'\x00' * 8)  # stamp: sec, nanosec
+        head += _string('')  # frame_id
+        head += b'\x00' * (_pad(len(head), 4) - len(head))
+        head += _strings_block(len(head), self.names)
+        head += b'\x00' * (_pad(len(head), 4) - len(head))
+        head += struct.pack('<I', self.n)
+        if self.n:
+            head += b'\x00' * (_pad(len(head), 8) - len(head))
+        self._values_at = len(head)
+        self._template = bytes(head + b'\x00' * (8 * self.n) + struct.pack('<II', 0, 0))
+        self._values = struct.Struct(f'<{self.n}d')
+        self._names_bytes = tuple(s.encode('utf-8') for s in self.names)
+
+    def encode(self, t_ns: int, values: Sequence[float]) -> bytes:
+        """Return the CDR bytes of the sample stamped ``t_ns`` holding ``values`` (in order)."""
+        if len(values) != self.n:
+            raise MessageError(f'{self.n} values {list(self.names)} expected; given {len(values)}')
+        t_ns = int(t_ns)
+        if not 0 <= t_ns < (2 ** 31) * _NS:
+            raise MessageError(f'stamp {t_ns} ns out of range [0, 2**31 s)')
+        buf = bytearray(self._template)
+        struct.pack_into('<iI', buf, 4, t_ns // _NS, t_ns % _NS)
+        self._values.pack_into(buf, self._values_at, *values)
+        return bytes(buf)
+
+    def decode(self, data: bytes) -> tuple[int, tuple[float, ...]]:
+        """
+        Return ``(t_ns, values)`` of a serialised JointState holding these names and finite values.
+
+        Raises
+        ------
+        MessageError
+            The bytes are not a JointState, or its names or number of values differ from this
+            codec's, or a value is NaN/inf (the message says which).
+
+        """
+        t_ns, names, values = decode_joint_state(data)
+        if len(values) != self.n:
+            raise MessageError(f'expected {self.n} values {list(self.names)}; found {len(values)}',
+                               t_ns)
+        if names != self._names_bytes:
+            shown = [n.decode('utf-8', 'replace') for n in names]
+            raise MessageError(f'expected names {list(self.names)}; found {shown}', t_ns)
+        for v in values:
+            if not math.isfinite(v):
+                raise MessageError(f'non-finite value(s) {list(values)}', t_ns)
+        return t_ns, values
+
+
+def encode_time_message(t_ns: int) -> bytes:
+    """Return the CDR of a message whose one field is a builtin_interfaces/Time (e.g. Clock)."""
+    t_ns = int(t_ns)
+    if not 0 <= t_ns < (2 ** 31) * _NS:
+        raise MessageError(f'stamp {t_ns} ns out of range [0, 2**31 s)')
+    return _ENCAPSULATION_LE + struct.pack('<iI', t_ns // _NS, t_ns % _NS)
+
+
+def decode_joint_state(data: bytes) -> tuple[int, tuple[bytes, ...], tuple[float, ...]]:
+    """
+    Parse serialised JointState bytes into ``(t_ns, names (UTF-8 bytes), position)``.
+
+    Velocity and effort are checked for well-formedness and dropped. Raises ``MessageError`` for
+    anything that is not a complete JointState.
+    """
+    view = memoryview(data)
+    size = len(view)
+    if size < 4:
+        raise MessageError(f'{size} bytes: too short for a CDR message')
+    head = bytes(view[:4])
+    if head == _ENCAPSULATION_LE:
+        e = '<'
+    elif head == _ENCAPSULATION_BE:
+        e = '>'
+    else:
+        raise MessageError(f'unknown CDR encapsulation {head.hex()} (expected plain CDR)')
+    try:
+        sec, nanosec = struct.unpack_from(e + 'iI', view, 4)
+        pos = 12
+        (flen,) = struct.unpack_from(e + 'I', view, pos)
+        pos += 4 + flen
+        pos = _pad(pos, 4)
+        (count,) = struct.unpack_from(e + 'I', view, pos)
+        pos += 4
+        if count > size:
+            raise MessageError(f'name count {count} exceeds the message size')
+        names = []
+        for _ in range(count):
+            pos = _pad(pos, 4)
+            (slen,) = struct.unpack_from(e + 'I', view, pos)
+            pos += 4
+            if slen == 0 or pos + slen > size:
+                raise MessageError('truncated or malformed string in name')
+            names.append(bytes(view[pos:pos + slen - 1]))
+            pos += slen
+        arrays = []
+        for _ in range(3):  # position, velocity, effort
+            pos = _pad(pos, 4)
+            (count,) = struct.unpack_from(e + 'I', view, pos)
+            pos += 4
+            if count:
+                pos = _pad(pos, 8)
+                if pos + 8 * count > size:
+                    raise MessageError(f'double sequence of {count} runs past the message end')
+                arrays.append(struct.unpack_from(f'{e}{count}d', view, pos))
+                pos += 8 * count
+            else:
+                arrays.append(())
+    except struct.error as err:
+        raise MessageError(f'truncated JointState ({size} bytes): {err}') from None
+    if sec < 0 or nanosec >= _NS:
+        raise MessageError(f'invalid stamp sec={sec} nanosec={nanosec}')
+    return sec * _NS + nanosec, tuple(names), arrays[0]

@@ -1,0 +1,133 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The hand-written JointState CDR codec against rclpy's own (de)serialisation."""
+import math
+import struct
+
+from cg_plant.cdr_vector import (decode_joint_state, encode_joint_state, encode_time_message,
+                                 MessageError, VectorCodec)
+from cg_plant.interfaces import FIELDS
+from cg_plant.ros_messages import read_vector, VectorWriter
+from hypothesis import given, settings, strategies as st
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+NS = 1_000_000_000
+# CDR strings end at the first NUL, so ROS strings cannot hold one.
+text_st = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)),
+                  max_size=12)
+names_st = st.lists(text_st, min_size=0, max_size=9)
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+def rclpy_bytes(t_ns, names, values, frame_id='', velocity=(), effort=()):
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, NS)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = list(values)
+    msg.velocity = list(velocity)
+    msg.effort = list(effort)
+    return serialize_message(msg)
+
+
+@settings(max_examples=200, deadline=None)
+@given(names=names_st, t_ns=st.integers(0, 2 ** 31 * NS - 1), data=st.data())
+def test_encode_is_read_back_by_rclpy(names, t_ns, data):
+    values = data.draw(st.lists(finite, min_size=len(names), max_size=len(names)))
+    msg = deserialize_message(encode_joint_state(t_ns, names, values), JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(t_ns, NS)
+    assert msg.header.frame_id == ''
+    assert list(msg.name) == names
+    assert list(msg.position) == values
+    assert len(msg.velocity) == len(msg.effort) == 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(names=names_st, t_ns=st.integers(0, 2 ** 31 * NS - 1), frame=text_st,
+       extra=st.lists(finite, max_size=3), data=st.data())
+def test_decode_reads_what_rclpy_writes(names, t_ns, frame, extra, data):
+    """Whatever rclpy serialises (frame_id, velocity, effort, padding bytes) is parsed right."""
+    values = data.draw(st.lists(finite, min_size=len(names), max_size=len(names)))
+    raw = rclpy_bytes(t_ns, names, values, frame, extra, extra[::-1])
+    got_t, got_names, got_values = decode_joint_state(raw)
+    assert got_t == t_ns
+    assert got_names == tuple(n.encode() for n in names)
+    assert list(got_values) == values
+    assert VectorCodec(names).decode(raw) == (t_ns, tuple(values))
+
+
+def test_big_endian_cdr_is_parsed():
+    body = struct.pack('>iI', 3, 5) + struct.pack('>I', 1) + b'\x00\x00\x00\x00'
+    body += struct.pack('>I', 1) + struct.pack('>I', 2) + b'u\x00' + b'\x00\x00'
+    body += struct.pack('>I', 1) + struct.pack('>d', 2.5)  # count at 28, value 8-aligned at 32
+    body += struct.pack('>II', 0, 0)
+    assert decode_joint_state(b'\x00\x00\x00\x00' + body) == (3 * NS + 5, (b'u',), (2.5,))
+
+
+def test_every_topic_round_trips_through_the_writer_and_reader():
+    for topic, fields in FIELDS.items():
+        values = [0.5 + i for i in range(len(fields))]
+        data = VectorWriter(topic).fill(7 * NS + 3, values)
+        t_ns, arr = read_vector(topic, data)
+        assert t_ns == 7 * NS + 3 and arr.tolist() == values
+        assert list(deserialize_message(data, JointState).name) == list(fields)
+
+
+def test_clock_bytes_are_a_clock_message():
+    msg = deserialize_message(encode_time_message(12 * NS + 34), Clock)
+    assert (msg.clock.sec, msg.clock.nanosec) == (12, 34)
+
+
+@pytest.mark.parametrize('values, names, match', [
+    ([1.0, math.nan], ['alpha', 'q'], 'non-finite'),
+    ([1.0, math.inf], ['alpha', 'q'], 'non-finite'),
+    ([1.0], ['alpha'], 'expected 2 values'),
+    ([1.0, 2.0], ['q', 'alpha'], 'expected names'),
+    ([1.0, 2.0, 3.0], ['alpha', 'q', 'x'], 'expected 2 values'),
+])
+def test_malformed_samples_are_rejected_with_their_stamp(values, names, match):
+    raw = rclpy_bytes(5 * NS, names, values)
+    with pytest.raises(MessageError, match=match) as info:
+        read_vector('/plant/state', raw)
+    assert info.value.t_ns == 5 * NS
+    assert '/plant/state' in str(info.value)
+
+
+@pytest.mark.parametrize('cut', [0, 3, 11, 20, 30, 50, 70])
+def test_truncated_or_foreign_bytes_raise_message_error(cut):
+    raw = rclpy_bytes(1, ['alpha', 'q'], [1.0, 2.0])
+    with pytest.raises(MessageError):
+        read_vector('/plant/state', raw[:cut])
+    with pytest.raises(MessageError, match='encapsulation'):
+        decode_joint_state(b'\x00\x07\x00\x00' + raw[4:])
+    huge = bytearray(raw)
+    struct.pack_into('<I', huge, 20, 2 ** 31)  # name count far past the end
+    with pytest.raises(MessageError):
+        decode_joint_state(bytes(huge))
+
+
+def test_encode_checks_its_inputs():
+    with pytest.raises(ValueError, match='NUL'):
+        VectorCodec(['a\x00b'])
+    codec = VectorCodec(['alpha', 'q'])
+    with pytest.raises(MessageError, match='2 values'):
+        codec.encode(0, [1.0])
+    with pytest.raises(MessageError, match='out of range'):
+        codec.encode(-1, [1.0, 2.0])
+    with pytest.raises(MessageError, match='/reference'):
+        VectorWriter('/reference').fill(0, [1.0, 2.0])
