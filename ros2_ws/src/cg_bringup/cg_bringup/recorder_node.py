@@ -59,6 +59,9 @@ __all__ = ['EXTRA_TOPICS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main', 
 
 #: Sleep between polls when nothing was queued (s): at 21 k msg/s that is ~40 messages.
 IDLE_SLEEP_S = 0.002
+#: Timers, services and the sim-time clock are served at least this often (s); their periods
+#: are 0.5 s and more, and the logged times do not depend on it (see ``_write``).
+SERVE_PERIOD_S = 0.02
 
 #: Recorded by default besides the graph's own topics.
 EXTRA_TOPICS = {'/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
@@ -239,18 +242,18 @@ class Recorder(Node):
     def _on_message(self, topic: str, data: bytes) -> None:
         """Subscription callback: write this message, then what else is queued on the topic."""
         t0 = time.perf_counter()
-        self._write(topic, data)
+        self._write(topic, data, self._clock.now().nanoseconds)
         self._take(topic, self._BATCH)
         self._busy_s += time.perf_counter() - t0
 
-    def _write(self, topic: str, data: bytes) -> None:
+    def _write(self, topic: str, data: bytes, now_ns: int) -> None:
+        """Write one message received at ``now_ns`` (node clock)."""
         w = self._writer
         if not w.has_topic(topic):
             infos = self.get_publishers_info_by_topic(topic)
             hashes = [str(i.topic_type_hash) for i in infos]
             w.add_topic(topic, self._wanted[topic], [_offered(i.qos_profile) for i in infos],
                         next((h for h in hashes if h.startswith('RIHS')), None))
-        now_ns = self._clock.now().nanoseconds
         stamp = stamp_from_cdr(data) if w.is_stamped(topic) else None
         if self._sim_time and stamp is not None:
             # The node clock follows /clock through the executor, behind the messages this node
@@ -268,12 +271,15 @@ class Recorder(Node):
         """Take up to ``limit`` queued messages of ``topic`` without the executor; return count."""
         sub = self._subs[topic]
         n = 0
+        # One clock reading per batch: the messages taken together were all in by then (the
+        # reading costs about as much as writing a message).
+        now_ns = self._clock.now().nanoseconds
         with sub.handle:
             while n < limit:
                 taken = sub.handle.take_message(sub.msg_type, True)
                 if taken is None:
                     break
-                self._write(topic, taken[0])
+                self._write(topic, taken[0], now_ns)
                 n += 1
         return n
 
@@ -361,13 +367,17 @@ def main(args=None) -> int:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    served = 0.0
     try:
         while not stop['flag'] and rclpy.ok():
             if node.poll() == 0:
-                # Idle: serve the timers, then let messages gather in the reader histories
-                # (queue_depth deep) so that the next poll takes a batch; waking per message
-                # costs a SingleThreadedExecutor wait-set rebuild each time.
-                executor.spin_once(timeout_sec=0.0)
+                # Idle: serve the timers now and then (a SingleThreadedExecutor spin_once
+                # rebuilds its wait set: costly at every idle poll), then let messages gather
+                # in the reader histories (queue_depth deep) so that the next poll takes a
+                # batch instead of waking per message.
+                if time.monotonic() - served >= SERVE_PERIOD_S:
+                    executor.spin_once(timeout_sec=0.0)
+                    served = time.monotonic()
                 time.sleep(IDLE_SLEEP_S)
         node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):

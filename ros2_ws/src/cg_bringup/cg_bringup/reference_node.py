@@ -23,8 +23,8 @@ extra message hop. Every ReferenceSettings field is a live parameter.
 from __future__ import annotations
 
 from cg_bringup.reference import reference_value, ReferenceSettings
-from cg_plant.node_settings import SampleTimeSettings
 from cg_plant.cdr_vector import decode_joint_state, MessageError
+from cg_plant.node_settings import SampleTimeSettings
 from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters

@@ -52,10 +52,12 @@ class ControllerNode(Node):
         self._last_t_ns = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
-        # /plant/state without history: a restarted controller starts from the current sample.
+        # /plant/state without history: a restarted controller starts from the current sample;
+        # newest only: a controller behind real time skips stale states (ros_node.subscriber_qos).
         # raw=True: the callbacks get the serialised bytes (cdr_vector, much cheaper to parse).
         self.create_subscription(JointState, '/plant/state', self._on_state,
-                                 subscriber_qos('/plant/state', history=False), raw=True)
+                                 subscriber_qos('/plant/state', history=False, newest_only=True),
+                                 raw=True)
         self.create_subscription(JointState, '/reference', self._on_reference,
                                  subscriber_qos('/reference'), raw=True)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_status)

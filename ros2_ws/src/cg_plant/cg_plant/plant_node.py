@@ -225,11 +225,12 @@ class PlantNode(Node):
     def _publish_state(self) -> None:
         y = self.plant.measure()
         self._u_bl = self._u_ad = None
-        self._pub_clock.publish(clock_bytes(self.t_ns))
+        state = self._state.fill(self.t_ns, y)
         self._state_wall = time.monotonic()
-        self._pub_state.publish(self._state.fill(self.t_ns, y))
         if self.realtime:
             self.latency.published(self.t_ns, self._state_wall, 1 + (self._mrac == 'ok'))
+        self._pub_state.publish(state)  # the critical message first, then the clock
+        self._pub_clock.publish(clock_bytes(self.t_ns))
 
     def _inputs_in(self) -> bool:
         return self._u_bl is not None and (self._mrac != 'ok' or self._u_ad is not None)
@@ -246,12 +247,15 @@ class PlantNode(Node):
             self.fallback_steps += self._mrac != 'disabled'
         t_ns, x = self.t_ns, self.plant.x
         applied = self.plant.step(u_bl + u_ad)
-        self._pub_applied.publish(self._applied.fill(
-            t_ns, (applied.u_applied, u_bl, u_ad, x[0], x[1], applied.s, float(mrac_ok))))
+        record = self._applied.fill(
+            t_ns, (applied.u_applied, u_bl, u_ad, x[0], x[1], applied.s, float(mrac_ok)))
         if self.k >= self.n_steps:
+            self._pub_applied.publish(record)
             self._finish(0, f'run complete: {self.n_steps} steps')
         else:
+            # y_{k+1} first: the controllers work on it while the plant sends the record of k.
             self._publish_state()
+            self._pub_applied.publish(record)
 
     def _tick(self) -> None:
         """Real-time step: apply the latest inputs (ZOH), then sense and publish the next y."""
