@@ -191,3 +191,22 @@ def test_parameter_descriptors_come_from_the_settings(tmp_path):
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_the_shipped_parameter_file_is_the_settings_defaults():
+    """config/cg_mrac.yaml is generated: regenerate with python -m cg_bringup.graph."""
+    shipped = Path(__file__).resolve().parents[1] / 'ros2_ws/src/cg_bringup/config/cg_mrac.yaml'
+    assert graph.load_params(shipped) == graph.default_params(), (
+        'stale: python -m cg_bringup.graph --write-defaults '
+        'ros2_ws/src/cg_bringup/config/cg_mrac.yaml')
+
+
+def test_real_time_mode_makes_the_controllers_take_the_newest_state_only():
+    lockstep = graph.build_params(mode='lockstep')
+    realtime = graph.build_params(mode='realtime')
+    override = graph.build_params(mode='realtime', sets=['mrac.newest_state_only=false'])
+    for node in ('baseline', 'mrac'):
+        assert lockstep[node]['ros__parameters']['newest_state_only'] is False
+        assert realtime[node]['ros__parameters']['newest_state_only'] is True
+    assert override['mrac']['ros__parameters']['newest_state_only'] is False
+    assert override['baseline']['ros__parameters']['newest_state_only'] is True

@@ -43,7 +43,8 @@ from cg_mrac.mrac_node_settings import MracNodeSettings
 from cg_mrac.settings import MracSettings
 from cg_plant.errors import ParameterError
 from cg_plant.interfaces import NODE_NAMES
-from cg_plant.node_settings import MODES, PlantNodeSettings, SampleTimeSettings
+from cg_plant.node_settings import (MODES, PlantNodeSettings, SampleTimeSettings,
+                                    StateInputSettings)
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.settings import setting_specs
 import yaml
@@ -82,8 +83,8 @@ RECORDER = NodeSpec(NODE_NAMES['recorder'], 'cg_bringup', 'recorder')
 #: Node name -> settings dataclasses whose fields are that node's ROS parameters.
 NODE_PARAMETERS: dict[str, tuple[type, ...]] = {
     NODE_NAMES['plant']: (PlantSettings, PlantNodeSettings),
-    NODE_NAMES['baseline']: (BaselineSettings, SampleTimeSettings),
-    NODE_NAMES['mrac']: (MracSettings, MracNodeSettings, SampleTimeSettings),
+    NODE_NAMES['baseline']: (BaselineSettings, SampleTimeSettings, StateInputSettings),
+    NODE_NAMES['mrac']: (MracSettings, MracNodeSettings, SampleTimeSettings, StateInputSettings),
     NODE_NAMES['reference']: (ReferenceSettings, SampleTimeSettings),
 }
 
@@ -201,7 +202,9 @@ def build_params(*, params_file: str | os.PathLike | None = None,
 
     Notes
     -----
-    The plant's ``dt_s`` is copied to every node, so the sample time is set in one place.
+    The plant's ``dt_s`` is copied to every node, so the sample time is set in one place. In
+    real-time mode the controllers take the newest state only (``newest_state_only``), unless
+    ``sets`` say otherwise.
 
     """
     params = load_params(params_file if params_file is not None else default_params_file())
@@ -229,6 +232,12 @@ def build_params(*, params_file: str | os.PathLike | None = None,
         for node in NODE_PARAMETERS:
             if node != plant:
                 params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['dt_s'] = dt
+    if params[plant][_PARAMS_KEY].get('mode') == 'realtime':
+        # Real time: a controller that falls behind acts on the newest state (bounded latency)
+        # unless a --set says otherwise.
+        for node in (NODE_NAMES['baseline'], NODE_NAMES['mrac']):
+            if 'newest_state_only' not in overlay.get(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]:
+                params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['newest_state_only'] = True
     validate_params(params)
     return params
 
@@ -250,11 +259,21 @@ def validate_params(params: Mapping) -> None:
                 raise ParameterError(f'{node}: {err}') from err
 
 
-def write_params(params: Mapping, path: str | os.PathLike) -> Path:
-    """Write ``params`` as a ROS parameter file; return its path."""
+#: Head of the shipped parameter file (``python -m cg_bringup.graph --write-defaults PATH``).
+PARAMS_FILE_HEADER = """\
+# The one parameter file of the cg-mrac graph (every node reads it; see cg_bringup/graph.py).
+# Generated from the settings dataclasses: python -m cg_bringup.graph --write-defaults PATH.
+# The supervisor lays --scenario / --set / --mode / --duration-s over it; dt_s is copied from
+# the plant to every node.
+"""
+
+
+def write_params(params: Mapping, path: str | os.PathLike, header: str = '') -> Path:
+    """Write ``params`` as a ROS parameter file (after the comment ``header``); return its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, 'w', encoding='utf-8') as handle:
+        handle.write(header)
         yaml.safe_dump({node: dict(section) for node, section in params.items()}, handle,
                        sort_keys=False)
     return path
@@ -336,3 +355,20 @@ def run_graph(scenario: Scenario, *, record: Path | None = None, mode: str = 'lo
 
     params = build_params(scenario=scenario, sets=sets, mode=mode)
     return Supervisor(params, record=record, log_dir=log_dir, timeout_s=timeout_s).run()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m cg_bringup.graph --write-defaults PATH``: (re)write the parameter file."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description='Write the graph parameter file generated '
+                                     'from the settings dataclasses (config/cg_mrac.yaml).')
+    parser.add_argument('--write-defaults', type=Path, required=True, metavar='PATH')
+    args = parser.parse_args(argv)
+    write_params(default_params(), args.write_defaults, PARAMS_FILE_HEADER)
+    print(args.write_defaults)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

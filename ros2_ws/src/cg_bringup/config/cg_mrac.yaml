@@ -1,5 +1,5 @@
 # The one parameter file of the cg-mrac graph (every node reads it; see cg_bringup/graph.py).
-# Generated from the settings dataclasses: graph.write_params(graph.default_params(), ...).
+# Generated from the settings dataclasses: python -m cg_bringup.graph --write-defaults PATH.
 # The supervisor lays --scenario / --set / --mode / --duration-s over it; dt_s is copied from
 # the plant to every node.
 plant:
@@ -22,6 +22,7 @@ plant:
     baseline_timeout_s: 5.0
     start_timeout_s: 60.0
     wait_for: ''
+    wait_for_settle_s: 3.0
     diagnostics_period_s: 1.0
 baseline:
   ros__parameters:
@@ -30,6 +31,7 @@ baseline:
     r_weight: 1.0
     k_i: 0.5
     dt_s: 0.001
+    newest_state_only: false
 mrac:
   ros__parameters:
     gamma_z: 100.0
@@ -42,12 +44,14 @@ mrac:
     gamma_i: 100.0
     ki_max: 1.0
     gamma_n: 2.0
-    epsilon_n: 0.3
+    epsilon_n: 0.2
     m0: 0.002
     modification: none
     sigma: 0.0
+    adapt_filter_tau_s: 0.0
     law: paper
     dt_s: 0.001
+    newest_state_only: false
 reference:
   ros__parameters:
     profile: square

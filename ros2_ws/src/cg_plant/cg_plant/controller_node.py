@@ -23,7 +23,7 @@ goes on.
 """
 from __future__ import annotations
 
-from cg_plant.node_settings import SampleTimeSettings
+from cg_plant.node_settings import SampleTimeSettings, StateInputSettings
 from cg_plant.ros_messages import diagnostic_array, MessageError, read_vector
 from cg_plant.ros_node import publisher_qos, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
@@ -44,6 +44,7 @@ class ControllerNode(Node):
     def __init__(self, name: str) -> None:
         super().__init__(name)
         self.sample_time = SettingsParameters(self, SampleTimeSettings())
+        newest = SettingsParameters(self, StateInputSettings()).settings.newest_state_only
         self.pairing = SamplePairing()
         self.rejected = {'/plant/state': 0, '/reference': 0}
         self.steps = 0
@@ -53,10 +54,11 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
         # /plant/state without history: a restarted controller starts from the current sample;
-        # newest only: a controller behind real time skips stale states (ros_node.subscriber_qos).
+        # newest only (real time): a controller behind skips stale states.
         # raw=True: the callbacks get the serialised bytes (cdr_vector, much cheaper to parse).
         self.create_subscription(JointState, '/plant/state', self._on_state,
-                                 subscriber_qos('/plant/state', history=False, newest_only=True),
+                                 subscriber_qos('/plant/state', history=False,
+                                                newest_only=newest),
                                  raw=True)
         self.create_subscription(JointState, '/reference', self._on_reference,
                                  subscriber_qos('/reference'), raw=True)

@@ -17,8 +17,10 @@ Node-level tunables that are not part of the control problem: time mode, rates, 
 
 ``PlantNodeSettings`` are the plant node's run parameters (lock-step / real-time, run length,
 fault timeouts); ``SampleTimeSettings`` gives the controller and reference nodes the sample time
-dt_s (the graph copies the plant's value to every node). Declared as settings dataclasses so the
-nodes turn them into ROS parameters and the README table is generated from them.
+dt_s (the graph copies the plant's value to every node); ``StateInputSettings`` says how a
+controller queues /plant/state (the graph sets newest-only in real-time mode). Declared as
+settings dataclasses so the nodes turn them into ROS parameters and the README table is
+generated from them.
 """
 from __future__ import annotations
 
@@ -28,7 +30,7 @@ from dataclasses import dataclass
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.settings import setting, validate_settings
 
-__all__ = ['MODES', 'PlantNodeSettings', 'SampleTimeSettings']
+__all__ = ['MODES', 'PlantNodeSettings', 'SampleTimeSettings', 'StateInputSettings']
 
 MODES = ('lockstep', 'realtime')
 
@@ -89,3 +91,18 @@ class SampleTimeSettings:
     def dt_ns(self) -> int:
         """Sample time in whole nanoseconds."""
         return int(round(self.dt_s * 1e9))
+
+
+@dataclass(frozen=True)
+class StateInputSettings:
+    """How a controller node queues the states it has not taken yet."""
+
+    newest_state_only: bool = setting(
+        False, 'Keep only the newest unread /plant/state (keep-last 1): a controller behind real '
+        'time skips stale states instead of working through a queue of them. The graph sets it '
+        'in real-time mode; in lock-step there is never more than one unread state, and a '
+        'replay or other producer that outpaces the controller needs the queue',
+        read_only=True)
+
+    def __post_init__(self) -> None:
+        validate_settings(self)
