@@ -5,8 +5,8 @@ step, the time from its /plant/state publication to the receipt of both u_bl and
 with that step; a step whose inputs were not in by the next tick is missed. The figures are
 what the plant reports in its shutdown summary (p50 / p99 / max latency, missed_deadlines /
 ticks). The reference, measured in the same run, is the plain 3-process rclpy ping-pong
-(``ref_pingpong.py``, EventsExecutor spin_once loop: the executor the nodes use): its per-round
-trip latency is what Python + Fast DDS gives without any graph logic.
+(``ref_pingpong.py``, EventsExecutor spin_once loop, serialised bytes: as the nodes do): its
+per-round trip latency is what Python + Fast DDS gives without any graph logic.
 
 Run alone::
 
@@ -51,7 +51,7 @@ def rows(quick: bool = False, seconds: float | None = None,
          rates: tuple[float, ...] = (200.0, 500.0, 1000.0)) -> list[Row]:
     """Rows per rate: p50, p99 (vs ping-pong p99), max latency, missed share."""
     seconds = seconds or (10.0 if quick else 60.0)
-    pp = ref_pingpong.measure(2000 if quick else 5000, 'events_once')
+    pp = ref_pingpong.measure(2000 if quick else 5000, 'events_once', messages='raw')
     out: list[Row] = []
     for rate in rates:
         r = realtime(rate, seconds)

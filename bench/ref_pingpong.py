@@ -12,6 +12,7 @@ Run alone::
 
     ./run.sh exec python bench/ref_pingpong.py --steps 5000 --executor single
     ./run.sh exec python bench/ref_pingpong.py --steps 5000 --executor events
+    ./run.sh exec python bench/ref_pingpong.py --steps 5000 --executor events_once --messages raw
     ./run.sh exec python bench/ref_pingpong.py --shutdown-check
 """
 from __future__ import annotations
@@ -58,6 +59,14 @@ def _qos():
     return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
+MESSAGE_CHOICES = ('objects', 'raw')
+
+
+def _raw() -> bool:
+    """Exchange serialised bytes (cg_plant.cdr_vector, as the graph's nodes do) or objects."""
+    return os.environ.get('CG_PP_MSG', 'objects') == 'raw'
+
+
 def _run(executor, kind: str) -> None:
     """Spin ``executor`` until shutdown: spin(), or a spin_once loop for ``events_once``."""
     import rclpy
@@ -91,9 +100,11 @@ def _controller(name: str, out_topic: str, kind: str) -> None:
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
+    from cg_plant.cdr_vector import VectorCodec
     rclpy.init()
     node = Node(name)
     pub = node.create_publisher(JointState, out_topic, _qos())
+    state_codec, u_codec = VectorCodec(['alpha', 'q']), VectorCodec(['u'])
 
     def on_state(msg: JointState) -> None:
         out = JointState()
@@ -102,7 +113,13 @@ def _controller(name: str, out_topic: str, kind: str) -> None:
         out.position = [-0.5 * msg.position[0] - 0.1 * msg.position[1]]
         pub.publish(out)
 
-    node.create_subscription(JointState, '/pp/state', on_state, _qos())
+    def on_state_raw(data: bytes) -> None:
+        t_ns, (alpha, q) = state_codec.decode(data)
+        pub.publish(u_codec.encode(t_ns, (-0.5 * alpha - 0.1 * q,)))
+
+    raw = _raw()
+    node.create_subscription(JointState, '/pp/state', on_state_raw if raw else on_state,
+                             _qos(), raw=raw)
     print(json.dumps({'ready': name}), flush=True)
     _spin(node, kind)
 
@@ -118,16 +135,26 @@ def _plant(steps: int, warmup: int, kind: str) -> None:
     st = {'k': 0, 't_pub': 0.0, 't0': 0.0, 'lat': [], 'done': False}
     x = [0.01, 0.0]
 
+    from cg_plant.cdr_vector import VectorCodec
+    raw = _raw()
+    state_codec, u_codec = VectorCodec(['alpha', 'q']), VectorCodec(['u'])
+
     def publish(k: int) -> None:
-        msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k, 1_000_000_000)
-        msg.name = ['alpha', 'q']
-        msg.position = x
+        if raw:
+            msg = state_codec.encode(k, x)
+        else:
+            msg = JointState()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k, 1_000_000_000)
+            msg.name = ['alpha', 'q']
+            msg.position = x
         st['t_pub'] = time.perf_counter()
         pub.publish(msg)
 
-    def on_u(which: str, msg: JointState) -> None:
-        k = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def on_u(which: str, msg) -> None:
+        if raw:
+            k = u_codec.decode(msg)[0]
+        else:
+            k = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         got[which] = k
         if got['u1'] != st['k'] or got['u2'] != st['k'] or st['done']:
             return
@@ -150,8 +177,8 @@ def _plant(steps: int, warmup: int, kind: str) -> None:
             raise SystemExit(0)
         publish(st['k'])
 
-    node.create_subscription(JointState, '/pp/u1', lambda m: on_u('u1', m), _qos())
-    node.create_subscription(JointState, '/pp/u2', lambda m: on_u('u2', m), _qos())
+    node.create_subscription(JointState, '/pp/u1', lambda m: on_u('u1', m), _qos(), raw=raw)
+    node.create_subscription(JointState, '/pp/u2', lambda m: on_u('u2', m), _qos(), raw=raw)
 
     def start() -> None:
         # wait until both controllers are matched both ways, then kick step 0
@@ -174,7 +201,7 @@ def _plant(steps: int, warmup: int, kind: str) -> None:
 
 
 def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
-            timeout_s: float = 120.0, qos: str = 'depth10') -> dict:
+            timeout_s: float = 120.0, qos: str = 'depth10', messages: str = 'objects') -> dict:
     """Run the 3-process ping-pong and return rate (round trips/s) and latency (us).
 
     The controllers are stopped with SIGINT afterwards; ``ctrl_exit_s`` is how long they took
@@ -182,6 +209,7 @@ def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
     """
     env = ros_env()
     env['CG_PP_QOS'] = qos
+    env['CG_PP_MSG'] = messages
     me = os.path.abspath(__file__)
     ctrls = [spawn([sys.executable, me, '--role', 'ctrl', '--name', f'pp_c{i}',
                     '--out', f'/pp/u{i}', '--executor', executor], env) for i in (1, 2)]
@@ -206,6 +234,7 @@ def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
     result['ctrl_exit_s'] = max(took.values())
     result['executor'] = executor
     result['qos'] = qos
+    result['messages'] = messages
     return result
 
 
@@ -235,6 +264,7 @@ def rows(quick: bool = False) -> list[Row]:
     out = [Row('ping-pong 3 proc, SingleThreadedExecutor (round trips/s)', single['rate'],
                note=f"p50 {single['p50_us']:.0f} us, p99 {single['p99_us']:.0f} us, "
                f"CPU {single['cpu_ms_per_step']:.2f} ms/round trip")]
+    events = {'rate': math.nan}
     for kind, label, timeout_s in (('events_once', 'EventsExecutor spin_once loop', 120.0),
                                    ('events', 'EventsExecutor spin()', 20.0)):
         try:
@@ -247,6 +277,15 @@ def rows(quick: bool = False) -> list[Row]:
             out.append(Row(f'ping-pong 3 proc, {label} (round trips/s)', 0.0,
                            'SingleThreadedExecutor', single['rate'],
                            note=f'no round trip completed in {timeout_s:.0f} s'))
+            continue
+        if kind == 'events_once':
+            events = res
+    # The graph's message path: serialised bytes both ways, vs objects on the same executor.
+    raw = measure(steps, 'events_once', messages='raw')
+    out.append(Row('ping-pong 3 proc, EventsExecutor spin_once, serialised bytes (round trips/s)',
+                   raw['rate'], 'same with JointState objects', events['rate'],
+                   note=f"p50 {raw['p50_us']:.0f} us, p99 {raw['p99_us']:.0f} us, "
+                   f"CPU {raw['cpu_ms_per_step']:.2f} ms/round trip"))
     for kind in EXECUTORS:
         for sig in (signal.SIGINT, signal.SIGTERM):
             took = shutdown_check(kind, sig)
@@ -266,6 +305,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument('--warmup', type=int, default=300)
     p.add_argument('--executor', choices=EXECUTORS, default='single')
     p.add_argument('--qos', choices=QOS_CHOICES, default='depth10')
+    p.add_argument('--messages', choices=MESSAGE_CHOICES, default='objects',
+                   help='JointState objects, or serialised bytes as the graph nodes send')
     p.add_argument('--shutdown-check', action='store_true')
     p.add_argument('--quick', action='store_true')
     a = p.parse_args(argv)
@@ -278,7 +319,8 @@ def main(argv: list[str] | None = None) -> None:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 print(kind, signal.Signals(sig).name, shutdown_check(kind, sig), flush=True)
     else:
-        print(json.dumps(measure(a.steps, a.executor, qos=a.qos)), flush=True)
+        print(json.dumps(measure(a.steps, a.executor, qos=a.qos, messages=a.messages)),
+              flush=True)
 
 
 if __name__ == '__main__':
