@@ -30,6 +30,8 @@ def with_tree(tree: str) -> None:
     base = [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep)
             if p and not p.startswith(os.environ.get('CG_AB_PREFIX', '/nonexistent'))]
     os.environ['PYTHONPATH'] = os.pathsep.join([os.path.join(tree, p) for p in PACKAGES] + base)
+    # The tree's own parameter file: another tree's may hold parameters this one lacks.
+    os.environ['CG_BENCH_PARAMS'] = os.path.join(tree, 'cg_bringup', 'config', 'cg_mrac.yaml')
 
 
 def _lockstep(record: bool, seconds: float) -> dict[str, float]:

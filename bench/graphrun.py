@@ -138,6 +138,8 @@ def run_graph_bench(*, scenario: str = 'fig3_aft', mode: str = 'lockstep', durat
     cmd = [sys.executable, '-m', 'cg_bringup.supervisor', '--scenario', scenario,
            '--mode', mode, '--duration-s', str(duration_s), '--log-dir', str(log_dir),
            '--timeout-s', str(timeout_s)]
+    if os.environ.get('CG_BENCH_PARAMS'):  # ab_tree: the tree's own parameter file
+        cmd += ['--params', os.environ['CG_BENCH_PARAMS']]
     for item in sets:
         cmd += ['--set', item]
     if record is not None:
