@@ -1,10 +1,12 @@
 """SIGINT/SIGTERM end every node cleanly; the supervisor forwards signals and reports deaths."""
 from __future__ import annotations
 
+import contextlib
 import re
 import signal
 import subprocess
 import time
+from typing import Iterator
 
 from cg_bringup.graph import build_params, find_executable
 from graph_helpers import NodeProcesses, Probe, PROBE_NAME, wait_until
@@ -45,10 +47,17 @@ def test_sigint_and_sigterm_end_every_node_within_2_s_without_traceback(tmp_path
     assert 'summary: step=' in logs['plant']
 
 
-def _supervisor(tmp_path, *args: str) -> subprocess.Popen:
+@contextlib.contextmanager
+def _supervisor(tmp_path, *args: str) -> Iterator[subprocess.Popen]:
+    """Run the supervisor with ``args``; kill it at exit if the test left it running."""
     exe = find_executable('cg_bringup', 'supervisor')
-    return subprocess.Popen([str(exe), '--log-dir', str(tmp_path), *args],
+    proc = subprocess.Popen([str(exe), '--log-dir', str(tmp_path), *args],
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
 
 
 def _read_pids(proc: subprocess.Popen, n: int) -> dict[str, int]:
@@ -71,17 +80,14 @@ def _alive(pid: int) -> bool:
 
 
 def test_supervisor_forwards_sigint_and_stops_every_node(tmp_path):
-    sup = _supervisor(tmp_path, '--duration-s', '600', '--set', 'plant.mrac_timeout_s=60.0')
-    try:
+    with _supervisor(tmp_path, '--duration-s', '600', '--set',
+                     'plant.mrac_timeout_s=60.0') as sup:
         pids = _read_pids(sup, 4)
         wait_until(lambda: 'all nodes up' in (tmp_path / 'plant.log').read_text(), 120,
                    'the graph to start')
         sup.send_signal(signal.SIGINT)
         code = sup.wait(timeout=30)
         rest = sup.stderr.read()
-    finally:
-        if sup.poll() is None:
-            sup.kill()
     assert code == 128 + signal.SIGINT, rest
     assert not [name for name, pid in pids.items() if _alive(pid)]
     for name in pids:
@@ -89,8 +95,7 @@ def test_supervisor_forwards_sigint_and_stops_every_node(tmp_path):
 
 
 def test_supervisor_exits_non_zero_when_a_node_dies(tmp_path):
-    sup = _supervisor(tmp_path, '--duration-s', '600', '--no-mrac')
-    try:
+    with _supervisor(tmp_path, '--duration-s', '600', '--no-mrac') as sup:
         pids = _read_pids(sup, 3)
         assert 'mrac' not in pids
         wait_until(lambda: 'all nodes up' in (tmp_path / 'plant.log').read_text(), 120,
@@ -98,22 +103,15 @@ def test_supervisor_exits_non_zero_when_a_node_dies(tmp_path):
         subprocess.run(['kill', '-KILL', str(pids['reference'])], check=True)
         code = sup.wait(timeout=60)
         rest = sup.stderr.read()
-    finally:
-        if sup.poll() is None:
-            sup.kill()
     assert code == 1, rest
     assert 'reference died unexpectedly' in rest
     assert not [name for name, pid in pids.items() if _alive(pid)]
 
 
 def test_supervisor_completes_a_short_run(tmp_path):
-    sup = _supervisor(tmp_path, '--scenario', 'fig2_aft', '--duration-s', '0.5')
-    try:
+    with _supervisor(tmp_path, '--scenario', 'fig2_aft', '--duration-s', '0.5') as sup:
         code = sup.wait(timeout=120)
         rest = sup.stderr.read()
-    finally:
-        if sup.poll() is None:
-            sup.kill()
     assert code == 0, rest
     assert 'run complete: 500 steps' in rest
     params = (tmp_path / 'params.yaml').read_text()
