@@ -22,8 +22,8 @@ extra message hop. Every ReferenceSettings field is a live parameter.
 """
 from __future__ import annotations
 
+from cg_bringup.msg_definition import stamp_from_cdr
 from cg_bringup.reference import reference_value, ReferenceSettings
-from cg_plant.cdr_vector import decode_joint_state, MessageError
 from cg_plant.node_settings import SampleTimeSettings
 from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
@@ -58,11 +58,10 @@ class ReferenceNode(Node):
         self._next_ns = t_ns + 1
 
     def _on_state(self, data: bytes) -> None:
-        try:  # only the stamp is used: r depends on t alone
-            t_ns = decode_joint_state(data)[0]
-        except MessageError as err:
-            self.get_logger().warn(f'/plant/state: unreadable message skipped: {err}',
-                                   throttle_duration_sec=1.0)
+        t_ns = stamp_from_cdr(data)  # only the stamp is used: r depends on t alone
+        if t_ns is None or t_ns < 0:
+            self.get_logger().warn(f'/plant/state: message without a valid stamp skipped '
+                                   f'({len(data)} bytes)', throttle_duration_sec=1.0)
             return
         if t_ns >= self._next_ns:
             self._publish_r(t_ns)

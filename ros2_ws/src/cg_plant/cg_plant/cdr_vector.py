@@ -63,6 +63,14 @@ def _pad(offset: int, align: int) -> int:
     return offset + (-rel) % align
 
 
+def _stamp_bytes(t_ns: int) -> bytes:
+    """Return the little-endian builtin_interfaces/Time (int32 sec, uint32 nanosec) of ``t_ns``."""
+    t_ns = int(t_ns)
+    if not 0 <= t_ns < (2 ** 31) * _NS:
+        raise MessageError(f'stamp {t_ns} ns out of range [0, 2**31 s)')
+    return struct.pack('<iI', t_ns // _NS, t_ns % _NS)
+
+
 def _string(text: str) -> bytes:
     raw = text.encode('utf-8') + b'\x00'
     return struct.pack('<I', len(raw)) + raw
@@ -118,11 +126,8 @@ class VectorCodec:
         """Return the CDR bytes of the sample stamped ``t_ns`` holding ``values`` (in order)."""
         if len(values) != self.n:
             raise MessageError(f'{self.n} values {list(self.names)} expected; given {len(values)}')
-        t_ns = int(t_ns)
-        if not 0 <= t_ns < (2 ** 31) * _NS:
-            raise MessageError(f'stamp {t_ns} ns out of range [0, 2**31 s)')
         buf = bytearray(self._template)
-        struct.pack_into('<iI', buf, 4, t_ns // _NS, t_ns % _NS)
+        buf[4:12] = _stamp_bytes(t_ns)
         self._values.pack_into(buf, self._values_at, *values)
         return bytes(buf)
 
@@ -152,10 +157,7 @@ class VectorCodec:
 
 def encode_time_message(t_ns: int) -> bytes:
     """Return the CDR of a message whose one field is a builtin_interfaces/Time (e.g. Clock)."""
-    t_ns = int(t_ns)
-    if not 0 <= t_ns < (2 ** 31) * _NS:
-        raise MessageError(f'stamp {t_ns} ns out of range [0, 2**31 s)')
-    return _ENCAPSULATION_LE + struct.pack('<iI', t_ns // _NS, t_ns % _NS)
+    return _ENCAPSULATION_LE + _stamp_bytes(t_ns)
 
 
 def decode_joint_state(data: bytes) -> tuple[int, tuple[bytes, ...], tuple[float, ...]]:

@@ -33,11 +33,11 @@ from __future__ import annotations
 from array import array
 import time
 
+from cg_plant.cdr_vector import encode_time_message
 from cg_plant.interfaces import NODE_NAMES
 from cg_plant.node_settings import PlantNodeSettings
 from cg_plant.plant_settings import PlantSettings
-from cg_plant.ros_messages import (clock_bytes, diagnostic_array, MessageError, read_vector,
-                                   VectorWriter)
+from cg_plant.ros_messages import diagnostic_array, MessageError, read_vector, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -230,7 +230,7 @@ class PlantNode(Node):
         if self.realtime:
             self.latency.published(self.t_ns, self._state_wall, 1 + (self._mrac == 'ok'))
         self._pub_state.publish(state)  # the critical message first, then the clock
-        self._pub_clock.publish(clock_bytes(self.t_ns))
+        self._pub_clock.publish(encode_time_message(self.t_ns))  # rosgraph_msgs/Clock
 
     def _inputs_in(self) -> bool:
         return self._u_bl is not None and (self._mrac != 'ok' or self._u_ad is not None)

@@ -30,14 +30,14 @@ import math
 from typing import Iterable, Sequence
 
 from builtin_interfaces.msg import Time
-from cg_plant.cdr_vector import encode_time_message, MessageError, VectorCodec
+from cg_plant.cdr_vector import MessageError, VectorCodec
 from cg_plant.interfaces import FIELDS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from std_msgs.msg import Header
 
-__all__ = ['MessageError', 'VectorWriter', 'clock_bytes', 'diagnostic_array', 'ns_to_stamp',
-           'read_vector', 'stamp_to_ns']
+__all__ = ['MessageError', 'VectorWriter', 'diagnostic_array', 'ns_to_stamp', 'read_vector',
+           'stamp_to_ns']
 
 _NS = 1_000_000_000
 _CODECS = {topic: VectorCodec(fields) for topic, fields in FIELDS.items()}
@@ -52,11 +52,6 @@ def ns_to_stamp(t_ns: int) -> Time:
 def stamp_to_ns(stamp: Time) -> int:
     """Integer ns of a builtin_interfaces/Time."""
     return int(stamp.sec) * _NS + int(stamp.nanosec)
-
-
-def clock_bytes(t_ns: int) -> bytes:
-    """Return the serialised rosgraph_msgs/Clock at ``t_ns`` (publish it on /clock as is)."""
-    return encode_time_message(t_ns)
 
 
 class VectorWriter:

@@ -88,7 +88,7 @@ def test_every_topic_round_trips_through_the_writer_and_reader():
         assert list(deserialize_message(data, JointState).name) == list(fields)
 
 
-def test_clock_bytes_are_a_clock_message():
+def test_time_message_bytes_are_a_clock_message():
     msg = deserialize_message(encode_time_message(12 * NS + 34), Clock)
     assert (msg.clock.sec, msg.clock.nanosec) == (12, 34)
 
