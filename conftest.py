@@ -18,3 +18,11 @@ def pytest_configure(config) -> None:
     os.environ['ROS_HOME'] = ros_home
     os.environ['ROS_LOG_DIR'] = os.path.join(ros_home, 'log')
     os.environ.setdefault('MPLBACKEND', 'Agg')
+    # The graph's Fast DDS profile (a killed node leaves the graph within 4 s), as the
+    # supervisor gives its nodes: the tests start nodes directly too.
+    profile = os.path.join(os.path.dirname(__file__), 'ros2_ws', 'src', 'cg_bringup', 'config',
+                           'fastdds_graph.xml')
+    if not any(os.environ.get(v) for v in ('FASTRTPS_DEFAULT_PROFILES_FILE',
+                                            'FASTDDS_DEFAULT_PROFILES_FILE')):
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = profile
+        os.environ['FASTDDS_DEFAULT_PROFILES_FILE'] = profile

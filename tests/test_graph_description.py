@@ -112,7 +112,8 @@ def _stub_launch_modules(monkeypatch) -> dict:
     modules = {
         'launch': {'LaunchDescription': lambda entities: entities},
         'launch.actions': {n: type(n, (Action,), {}) for n in (
-            'DeclareLaunchArgument', 'EmitEvent', 'OpaqueFunction', 'RegisterEventHandler')},
+            'DeclareLaunchArgument', 'EmitEvent', 'LogInfo', 'OpaqueFunction',
+            'RegisterEventHandler', 'SetEnvironmentVariable')},
         'launch.event_handlers': {'OnProcessExit': type('OnProcessExit', (Action,), {})},
         'launch.events': {'Shutdown': type('Shutdown', (Action,), {})},
         'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from cg_baseline.settings import BaselineSettings
 from cg_plant.controller_node import ControllerNode
-from cg_plant.ros_messages import VectorWriter
 from cg_plant.ros_node import publisher_qos, run
 from cg_plant.ros_params import SettingsParameters
 import numpy as np
@@ -39,7 +38,7 @@ class BaselineNode(ControllerNode):
         super().__init__('baseline')
         self.params = SettingsParameters(self, BaselineSettings(), self._on_change)
         self.controller = self.params.settings.make_controller()
-        self._out = VectorWriter('/baseline/output')
+        self._out = self.output('/baseline/output')
         self._pub = self.create_publisher(JointState, '/baseline/output',
                                           publisher_qos('/baseline/output'))
         self.get_logger().info(f'baseline ready: {self.params.settings}')
@@ -48,6 +47,10 @@ class BaselineNode(ControllerNode):
         """u_bl for the sample stamped ``t_ns``."""
         out = self.controller.step(y, r, self.dt_s)
         self._pub.publish(self._out.fill(t_ns, (out.u_bl, out.y_ref, out.integral)))
+
+    def on_new_run(self) -> None:
+        """A new plant run: the integrator and the nominal model start from zero again."""
+        self.controller = self.params.settings.make_controller()
 
     def _on_change(self, settings: BaselineSettings, changed: frozenset) -> None:
         if 'k_i' in changed:

@@ -18,8 +18,9 @@ The one description of the node graph: nodes, executables, parameters, remaps.
 Both the launch file (``launch/cg_mrac.launch.py``) and the pip-path ``supervisor`` are built
 from this module, so they start the same processes with the same parameter file:
 
-- ``NODES``: the nodes (ROS name, package, executable, remaps), started in this order;
-  ``RECORDER`` is added first when recording.
+- ``NODES``: the nodes (ROS name, package, executable, remaps, and what happens when the node's
+  process ends: ``on_exit``), started in this order; ``RECORDER`` is added first when recording.
+  The supervisor, the launch file, the docs' tables and docker/compose.yaml follow this list.
 - ``NODE_PARAMETERS``: which settings dataclasses each node declares as ROS parameters.
 - ``scenario_params(scenario)``: a ``Scenario`` as the ROS parameter mapping of every node
   (``{node: {'ros__parameters': {...}}}``); ``build_params`` layers a parameter file, a named
@@ -42,15 +43,18 @@ from cg_bringup.scenario import get_scenario, Scenario
 from cg_mrac.mrac_node_settings import MracNodeSettings
 from cg_mrac.settings import MracSettings
 from cg_plant.errors import ParameterError
+from cg_plant.exit_codes import EXIT_BASELINE_LOST, EXIT_NODE_DIED
 from cg_plant.interfaces import NODE_NAMES
-from cg_plant.node_settings import (MODES, PlantNodeSettings, SampleTimeSettings,
+from cg_plant.node_settings import (MODES, PlantNodeSettings, RunIdSettings, SampleTimeSettings,
                                     StateInputSettings)
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.settings import setting_specs
 import yaml
 
-__all__ = ['NODES', 'NODE_PARAMETERS', 'PARAMS_FILE_NAME', 'RECORDER', 'NodeSpec',
+__all__ = ['END_RUN', 'NODES', 'NODE_PARAMETERS', 'PARAMS_FILE_NAME', 'RECORDER', 'RESPAWN',
+           'STOP_RUN', 'NodeSpec',
            'build_params', 'default_params', 'default_params_file', 'find_executable',
+           'find_share_file', 'plant_spec',
            'graph_nodes',
            'load_params', 'node_command', 'run_graph', 'scenario_params', 'validate_params',
            'write_params']
@@ -59,33 +63,71 @@ PARAMS_FILE_NAME = 'cg_mrac.yaml'
 _PARAMS_KEY = 'ros__parameters'
 
 
+#: ``NodeSpec.on_exit``: the node's exit ends the run with the node's own exit code (the plant).
+END_RUN = 'end_run'
+#: The node is started again after ``respawn_delay_s`` (launch's respawn=True), at most
+#: ``max_respawns`` times; then the run goes on without it (``exhausted_code`` 0) or stops.
+RESPAWN = 'respawn'
+#: The node's exit stops the run with ``exit_code``.
+STOP_RUN = 'stop_run'
+
+
 @dataclass(frozen=True)
 class NodeSpec:
-    """One node of the graph: ROS node name, package, executable and topic remaps."""
+    """
+    One node of the graph: ROS node name, package, executable, topic remaps, exit policy.
+
+    ``on_exit`` (``END_RUN``, ``RESPAWN``, ``STOP_RUN``) says what the supervisor and the launch
+    file do when the node's process ends during a run; ``exit_code`` is the run's exit code
+    when a ``STOP_RUN`` node ends, ``exhausted_code`` when a ``RESPAWN`` node has used up its
+    respawns (0: the run goes on without it).
+    """
 
     name: str
     package: str
     executable: str
     remaps: tuple[tuple[str, str], ...] = ()
+    on_exit: str = STOP_RUN
+    exit_code: int = EXIT_NODE_DIED
+    respawn_delay_s: float = 0.0
+    max_respawns: int = 0
+    exhausted_code: int = EXIT_NODE_DIED
+    why: str = ''
 
 
-#: The control graph, in start order (the plant last: it starts the clock).
+#: The control graph, in start order (the plant last: it starts the clock). The policies are
+#: the documented fault behaviour (docs/faults.md): the plant falls back on u_bl alone while
+#: the MRAC is away and takes u_ad back when it answers; r is a function of time, so a
+#: restarted reference continues exactly; without u_bl there is no flight: the run ends.
 NODES: tuple[NodeSpec, ...] = (
-    NodeSpec(NODE_NAMES['reference'], 'cg_bringup', 'reference_node'),
-    NodeSpec(NODE_NAMES['baseline'], 'cg_baseline', 'baseline_node'),
-    NodeSpec(NODE_NAMES['mrac'], 'cg_mrac', 'mrac_node'),
-    NodeSpec(NODE_NAMES['plant'], 'cg_plant', 'plant_node'),
+    NodeSpec(NODE_NAMES['reference'], 'cg_bringup', 'reference_node', on_exit=RESPAWN,
+             respawn_delay_s=0.5, max_respawns=3,
+             why='r is a function of time: a restarted reference continues the same command'),
+    NodeSpec(NODE_NAMES['baseline'], 'cg_baseline', 'baseline_node', on_exit=STOP_RUN,
+             exit_code=EXIT_BASELINE_LOST,
+             why='no flight without u_bl: the run ends (baseline lost)'),
+    NodeSpec(NODE_NAMES['mrac'], 'cg_mrac', 'mrac_node', on_exit=RESPAWN, respawn_delay_s=1.0,
+             max_respawns=3, exhausted_code=0,
+             why='the plant flies on u_bl alone meanwhile; the new MRAC starts from zero gains'),
+    NodeSpec(NODE_NAMES['plant'], 'cg_plant', 'plant_node', on_exit=END_RUN,
+             why="the plant owns the run: its exit code is the run's"),
 )
 
-#: The bag recorder (issue 4), started first and stopped last when recording.
-RECORDER = NodeSpec(NODE_NAMES['recorder'], 'cg_bringup', 'recorder')
+#: The bag recorder, started first and stopped last when recording. Not respawned: a second
+#: recorder would write a second bag, and the first one with a hole would look complete; the
+#: run stops and the bag is reindexed up to the cut (or EXIT_DISK_FULL when the disk is full).
+RECORDER = NodeSpec(NODE_NAMES['recorder'], 'cg_bringup', 'recorder', on_exit=STOP_RUN,
+                    why='a bag with a hole would look complete: the run stops, the bag is '
+                    'reindexed')
 
 #: Node name -> settings dataclasses whose fields are that node's ROS parameters.
 NODE_PARAMETERS: dict[str, tuple[type, ...]] = {
-    NODE_NAMES['plant']: (PlantSettings, PlantNodeSettings),
-    NODE_NAMES['baseline']: (BaselineSettings, SampleTimeSettings, StateInputSettings),
-    NODE_NAMES['mrac']: (MracSettings, MracNodeSettings, SampleTimeSettings, StateInputSettings),
-    NODE_NAMES['reference']: (ReferenceSettings, SampleTimeSettings),
+    NODE_NAMES['plant']: (PlantSettings, PlantNodeSettings, RunIdSettings),
+    NODE_NAMES['baseline']: (BaselineSettings, SampleTimeSettings, StateInputSettings,
+                             RunIdSettings),
+    NODE_NAMES['mrac']: (MracSettings, MracNodeSettings, SampleTimeSettings, StateInputSettings,
+                         RunIdSettings),
+    NODE_NAMES['reference']: (ReferenceSettings, SampleTimeSettings, RunIdSettings),
 }
 
 
@@ -181,7 +223,8 @@ def _parse_set(item: str) -> tuple[str, str, Any]:
 def build_params(*, params_file: str | os.PathLike | None = None,
                  scenario: Scenario | str | None = None, sets: Iterable[str] = (),
                  mode: str | None = None, duration_s: float | None = None,
-                 mrac: bool | None = None) -> dict[str, dict[str, dict[str, Any]]]:
+                 mrac: bool | None = None, reference: bool | None = None,
+                 run_id: str | None = None) -> dict[str, dict[str, dict[str, Any]]]:
     """
     Build every node's parameters: file, scenario, ``sets``, mode, duration, mrac.
 
@@ -199,6 +242,12 @@ def build_params(*, params_file: str | os.PathLike | None = None,
         Run length (s).
     mrac : bool, optional
         False runs the baseline alone (the MRAC node is not started).
+    reference : bool, optional
+        False runs without the reference node: the controllers take r from any /reference
+        publisher (``external_reference``), the plant does not wait for a reference node.
+    run_id : str, optional
+        The run id every node gets (``cg_plant.run_source``); the supervisor and the launch
+        file make a new one per run.
 
     Notes
     -----
@@ -226,7 +275,15 @@ def build_params(*, params_file: str | os.PathLike | None = None,
         extra['duration_s'] = float(duration_s)
     if mrac is not None:
         extra['mrac_enabled'] = bool(mrac)
+    if reference is not None:
+        extra['reference_enabled'] = bool(reference)
     params = _merge(params, {plant: {_PARAMS_KEY: extra}})
+    if params[plant][_PARAMS_KEY].get('reference_enabled') is False:
+        for node in (NODE_NAMES['baseline'], NODE_NAMES['mrac']):
+            params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['external_reference'] = True
+    if run_id is not None:
+        for node in NODE_PARAMETERS:
+            params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['run_id'] = str(run_id)
     dt = params[plant][_PARAMS_KEY].get('dt_s')
     if dt is not None:
         for node in NODE_PARAMETERS:
@@ -280,10 +337,24 @@ def write_params(params: Mapping, path: str | os.PathLike, header: str = '') -> 
 
 
 def graph_nodes(params: Mapping) -> list[NodeSpec]:
-    """List the nodes to start for ``params`` (no MRAC when ``plant.mrac_enabled`` is false)."""
+    """
+    List the nodes to start for ``params``, in start order.
+
+    No MRAC when ``plant.mrac_enabled`` is false, no reference node when
+    ``plant.reference_enabled`` is false.
+    """
     plant = params.get(NODE_NAMES['plant'], {}).get(_PARAMS_KEY, {})
-    with_mrac = plant.get('mrac_enabled', True)
-    return [spec for spec in NODES if with_mrac or spec.name != NODE_NAMES['mrac']]
+    skip = set()
+    if not plant.get('mrac_enabled', True):
+        skip.add(NODE_NAMES['mrac'])
+    if not plant.get('reference_enabled', True):
+        skip.add(NODE_NAMES['reference'])
+    return [spec for spec in NODES if spec.name not in skip]
+
+
+def plant_spec() -> NodeSpec:
+    """Return the node whose exit ends the run (``END_RUN``: the plant)."""
+    return next(spec for spec in NODES if spec.on_exit == END_RUN)
 
 
 def _package_root() -> Path:
@@ -321,13 +392,19 @@ def find_executable(package: str, executable: str) -> Path:
                             'on PATH; build the workspace (./run.sh setup) and source it')
 
 
-def default_params_file() -> Path:
-    """Return the installed ``share/cg_bringup/config/cg_mrac.yaml`` (else the source copy)."""
+def find_share_file(name: str) -> Path | None:
+    """Return ``share/cg_bringup/config/<name>`` of the install (else the source copy, or None)."""
     for prefix in _prefixes('cg_bringup'):
-        candidate = prefix / 'share' / 'cg_bringup' / 'config' / PARAMS_FILE_NAME
+        candidate = prefix / 'share' / 'cg_bringup' / 'config' / name
         if candidate.is_file():
             return candidate
-    return _package_root() / 'config' / PARAMS_FILE_NAME
+    source = _package_root() / 'config' / name
+    return source if source.is_file() else None
+
+
+def default_params_file() -> Path:
+    """Return the installed ``share/cg_bringup/config/cg_mrac.yaml`` (else the source copy)."""
+    return find_share_file(PARAMS_FILE_NAME) or _package_root() / 'config' / PARAMS_FILE_NAME
 
 
 def node_command(spec: NodeSpec, params_file: str | os.PathLike,
@@ -338,8 +415,15 @@ def node_command(spec: NodeSpec, params_file: str | os.PathLike,
     for src, dst in spec.remaps:
         cmd += ['-r', f'{src}:={dst}']
     for key, value in (extra_params or {}).items():
-        cmd += ['-p', f'{key}:={yaml.safe_dump(value, default_flow_style=True).strip()}']
+        cmd += ['-p', f'{key}:={_param_text(value)}']
     return cmd
+
+
+def _param_text(value: Any) -> str:
+    """One ``-p name:=value`` value as ROS parses it (YAML flow style, one line)."""
+    text = yaml.safe_dump(value, default_flow_style=True, width=10 ** 6)
+    # safe_dump ends a plain scalar with a document end marker: not part of the value.
+    return text.removesuffix('\n...\n').strip()
 
 
 def run_graph(scenario: Scenario, *, record: Path | None = None, mode: str = 'lockstep',

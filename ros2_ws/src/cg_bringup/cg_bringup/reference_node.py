@@ -19,15 +19,20 @@ r is a pure function of time (``reference_value(ReferenceSettings, t_ns)``), so 
 state stamped t_k the node publishes r for t_{k+1} = t_k + dt_ns (and r for t_k first if it has
 not sent it yet): the controllers have r_{k+1} before y_{k+1} arrives and the lock-step costs no
 extra message hop. Every ReferenceSettings field is a live parameter.
+
+The samples carry the run id (``cg_plant.run_source``): configured, or adopted from the plant's
+first /plant/state; states of another run are counted and ignored, a new plant run (stamp 0
+again) starts the reference over.
 """
 from __future__ import annotations
 
-from cg_bringup.msg_definition import stamp_from_cdr
 from cg_bringup.reference import reference_value, ReferenceSettings
-from cg_plant.node_settings import SampleTimeSettings
+from cg_plant.cdr_vector import decode_sample, MessageError
+from cg_plant.node_settings import RunIdSettings, SampleTimeSettings
 from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
+from cg_plant.run_source import FOREIGN, NEW_RUN, RunSource
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -42,13 +47,15 @@ class ReferenceNode(Node):
         super().__init__('reference')
         self.params = SettingsParameters(self, ReferenceSettings(), self._on_change)
         self.sample_time = SettingsParameters(self, SampleTimeSettings())
+        self.source = RunSource(SettingsParameters(self, RunIdSettings()).settings.run_id)
         self._next_ns = 0  # first stamp not yet published
-        self._out = VectorWriter('/reference')
+        self._last_state_ns: int | None = None
+        self._out = VectorWriter('/reference', self.source.run_id or '')
         self._pub = self.create_publisher(JointState, '/reference', publisher_qos('/reference'))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
         self.create_subscription(JointState, '/plant/state', self._on_state,
-                                 subscriber_qos('/plant/state', history=False), raw=True)
+                                 subscriber_qos('/plant/state'), raw=True)
         self.create_timer(1.0, self._publish_status)
         self.get_logger().info(f'reference ready: {self.params.settings}')
 
@@ -58,11 +65,25 @@ class ReferenceNode(Node):
         self._next_ns = t_ns + 1
 
     def _on_state(self, data: bytes) -> None:
-        t_ns = stamp_from_cdr(data)  # only the stamp is used: r depends on t alone
-        if t_ns is None or t_ns < 0:
-            self.get_logger().warn(f'/plant/state: message without a valid stamp skipped '
-                                   f'({len(data)} bytes)', throttle_duration_sec=1.0)
+        try:
+            t_ns, frame_id, _, _ = decode_sample(data)  # r depends on t alone
+        except MessageError as err:
+            t_ns, frame_id = err.t_ns, err.frame_id
+            if t_ns is None:
+                self.get_logger().warn(f'/plant/state: message without a valid stamp skipped '
+                                       f'({len(data)} bytes): {err}', throttle_duration_sec=1.0)
+                return
+        verdict = self.source.classify_state(frame_id, t_ns, self._last_state_ns)
+        if verdict == FOREIGN:
+            self.get_logger().warn(f'/plant/state of another run ({frame_id!r}) ignored',
+                                   throttle_duration_sec=1.0)
             return
+        if verdict == NEW_RUN:
+            self.source.adopt(frame_id)
+            self._out.set_frame_id(self.source.run_id or '')
+            self._next_ns = 0
+            self.get_logger().info(f'run {self.source.run_id!r}: reference from t = 0')
+        self._last_state_ns = t_ns
         if t_ns >= self._next_ns:
             self._publish_r(t_ns)
         ahead = t_ns + self.sample_time.settings.dt_ns
@@ -76,7 +97,8 @@ class ReferenceNode(Node):
         last = max(self._next_ns - 1, 0)
         self._diag_pub.publish(diagnostic_array(
             last, 'reference', DiagnosticStatus.OK, 'running',
-            [('t_s', last * 1e-9), ('profile', self.params.settings.profile)],
+            [('t_s', last * 1e-9), ('profile', self.params.settings.profile),
+             ('run_id', self.source.run_id or ''), ('foreign_state', self.source.foreign)],
             hardware_id='reference'))
 
 

@@ -18,12 +18,15 @@ plant:
     rate_hz: 0.0
     duration_s: 200.0
     mrac_enabled: true
+    reference_enabled: true
     mrac_timeout_s: 1.0
     baseline_timeout_s: 5.0
     start_timeout_s: 60.0
     wait_for: ''
     wait_for_settle_s: 3.0
     diagnostics_period_s: 1.0
+    resend_period_s: 0.5
+    run_id: ''
 baseline:
   ros__parameters:
     q_alpha: 1.0
@@ -32,6 +35,8 @@ baseline:
     k_i: 0.5
     dt_s: 0.001
     newest_state_only: false
+    external_reference: false
+    run_id: ''
 mrac:
   ros__parameters:
     gamma_z: 100.0
@@ -52,6 +57,8 @@ mrac:
     law: paper
     dt_s: 0.001
     newest_state_only: false
+    external_reference: false
+    run_id: ''
 reference:
   ros__parameters:
     profile: square
@@ -62,3 +69,4 @@ reference:
     - 0.0
     - 0.0
     dt_s: 0.001
+    run_id: ''

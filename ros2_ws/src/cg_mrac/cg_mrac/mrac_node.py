@@ -27,7 +27,7 @@ from cg_mrac.laws import make_law
 from cg_mrac.mrac_node_settings import MracNodeSettings
 from cg_mrac.settings import MracSettings
 from cg_plant.controller_node import ControllerNode
-from cg_plant.ros_messages import diagnostic_array, VectorWriter
+from cg_plant.ros_messages import diagnostic_array
 from cg_plant.ros_node import publisher_qos, run
 from cg_plant.ros_params import SettingsParameters
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -47,7 +47,7 @@ class MracNode(ControllerNode):
         self.node_params = SettingsParameters(self, MracNodeSettings())
         self.params = SettingsParameters(self, MracSettings(), self._on_change)
         self.law = make_law(self.node_params.settings.law, self.params.settings)
-        self._out = VectorWriter('/mrac/output')
+        self._out = self.output('/mrac/output')
         self._pub = self.create_publisher(JointState, '/mrac/output',
                                           publisher_qos('/mrac/output'))
         self.create_service(Trigger, '~/reset_gains', self._reset_gains)
@@ -62,6 +62,10 @@ class MracNode(ControllerNode):
             out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
             float(out.in_deadzone), float(out.projecting), cfg.gamma_z, cfg.gamma_r,
             cfg.epsilon, float(cfg.adaptation_enabled))))
+
+    def on_new_run(self) -> None:
+        """A new plant run: the law starts from its initial state (zero gains, z_m = 0)."""
+        self.law = make_law(self.node_params.settings.law, self.law.settings)
 
     def _on_change(self, settings: MracSettings, changed: frozenset) -> None:
         self.law.update_settings(**{name: getattr(settings, name) for name in changed})

@@ -15,8 +15,8 @@
 """
 The graph's named-vector JointState as CDR bytes: encode and decode without rclpy.
 
-Every per-step sample of the graph is a sensor_msgs/JointState with empty frame_id, ``name`` =
-the topic's fields, ``position`` = the values and empty velocity/effort (``ros_messages``).
+Every per-step sample of the graph is a sensor_msgs/JointState whose frame_id is the run id of its
+graph (``run_source``), ``name`` = the topic's fields, ``position`` = the values and empty velocity/effort (``ros_messages``).
 Publishing such a message as a Python object costs rclpy a conversion to C and a serialisation,
 and receiving one a deserialisation and a conversion to Python (Header, Time, a list of str and
 three arrays): most of a node's CPU per step (docs/benchmarks.md). rclpy also publishes ``bytes``
@@ -35,8 +35,8 @@ import math
 import struct
 from typing import Sequence
 
-__all__ = ['MessageError', 'VectorCodec', 'decode_joint_state', 'encode_joint_state',
-           'encode_time_message']
+__all__ = ['MessageError', 'VectorCodec', 'decode_joint_state', 'decode_sample',
+           'encode_joint_state', 'encode_time_message']
 
 _NS = 1_000_000_000
 _ENCAPSULATION_LE = b'\x00\x01\x00\x00'  # CDR_LE
@@ -48,13 +48,16 @@ class MessageError(ValueError):
     """
     A received sample is not the topic's named vector of finite values.
 
-    ``t_ns`` is the sample's stamp when the bytes got that far (the node can then stand the last
-    good value in for this sample), else None.
+    ``t_ns`` is the sample's stamp and ``frame_id`` its header.frame_id when the bytes got that far
+    (the node can then check the sender and stand the last good value in for this sample), else
+    None.
     """
 
-    def __init__(self, message: str, t_ns: int | None = None) -> None:
+    def __init__(self, message: str, t_ns: int | None = None,
+                 frame_id: str | None = None) -> None:
         super().__init__(message)
         self.t_ns = t_ns
+        self.frame_id = frame_id
 
 
 def _pad(offset: int, align: int) -> int:
@@ -86,31 +89,35 @@ def _strings_block(start: int, texts: Sequence[str]) -> bytes:
     return bytes(out)
 
 
-def encode_joint_state(t_ns: int, names: Sequence[str], values: Sequence[float]) -> bytes:
+def encode_joint_state(t_ns: int, names: Sequence[str], values: Sequence[float],
+                       frame_id: str = '') -> bytes:
     """
-    Serialise a JointState (stamp ``t_ns`` ns, ``name``, ``position``) to CDR bytes.
+    Serialise a JointState (stamp ``t_ns`` ns, ``frame_id``, ``name``, ``position``) to CDR bytes.
 
-    frame_id, velocity and effort are empty; padding bytes are zero. ``t_ns`` must be >= 0 and
-    below 2**31 s.
+    velocity and effort are empty; padding bytes are zero. ``t_ns`` must be >= 0 and below
+    2**31 s.
     """
-    return VectorCodec(tuple(names)).encode(t_ns, values)
+    return VectorCodec(tuple(names), frame_id).encode(t_ns, values)
 
 
 class VectorCodec:
     """
     Encode and decode the JointState named vector with fixed ``names`` (see module docstring).
 
-    ``encode`` copies a template made once for these names and writes the stamp and the values
-    into it, so the cost per message is two ``struct.pack_into`` calls.
+    ``encode`` copies a template made once for these names and this ``frame_id`` (the run id the
+    samples carry) and writes the stamp and the values into it, so the cost per message is two
+    ``struct.pack_into`` calls. ``decode`` reads any frame_id.
     """
 
-    def __init__(self, names: Sequence[str]) -> None:
+    def __init__(self, names: Sequence[str], frame_id: str = '') -> None:
         self.names = tuple(names)
+        self.frame_id = str(frame_id)
         self.n = len(self.names)
-        if any('\x00' in name for name in self.names):
-            raise ValueError(f'names {list(self.names)}: a CDR string cannot hold a NUL')
+        if any('\x00' in name for name in self.names + (self.frame_id,)):
+            raise ValueError(f'names {list(self.names)}, frame_id {self.frame_id!r}: a CDR '
+                             'string cannot hold a NUL')
         head = bytearray(_ENCAPSULATION_LE + b'\x00' * 8)  # stamp: sec, nanosec
-        head += _string('')  # frame_id
+        head += _string(self.frame_id)
         head += b'\x00' * (_pad(len(head), 4) - len(head))
         head += _strings_block(len(head), self.names)
         head += b'\x00' * (_pad(len(head), 4) - len(head))
@@ -142,17 +149,22 @@ class VectorCodec:
             codec's, or a value is NaN/inf (the message says which).
 
         """
-        t_ns, names, values = decode_joint_state(data)
+        t_ns, _, values = self.decode_framed(data)
+        return t_ns, values
+
+    def decode_framed(self, data: bytes) -> tuple[int, str, tuple[float, ...]]:
+        """Return ``(t_ns, frame_id, values)``; raises as ``decode`` (with the frame_id)."""
+        t_ns, frame, names, values = decode_sample(data)
         if len(values) != self.n:
             raise MessageError(f'expected {self.n} values {list(self.names)}; found {len(values)}',
-                               t_ns)
+                               t_ns, frame)
         if names != self._names_bytes:
             shown = [n.decode('utf-8', 'replace') for n in names]
-            raise MessageError(f'expected names {list(self.names)}; found {shown}', t_ns)
+            raise MessageError(f'expected names {list(self.names)}; found {shown}', t_ns, frame)
         for v in values:
             if not math.isfinite(v):
-                raise MessageError(f'non-finite value(s) {list(values)}', t_ns)
-        return t_ns, values
+                raise MessageError(f'non-finite value(s) {list(values)}', t_ns, frame)
+        return t_ns, frame, values
 
 
 def encode_time_message(t_ns: int) -> bytes:
@@ -167,6 +179,12 @@ def decode_joint_state(data: bytes) -> tuple[int, tuple[bytes, ...], tuple[float
     Velocity and effort are checked for well-formedness and dropped. Raises ``MessageError`` for
     anything that is not a complete JointState.
     """
+    t_ns, _, names, position = decode_sample(data)
+    return t_ns, names, position
+
+
+def decode_sample(data: bytes) -> tuple[int, str, tuple[bytes, ...], tuple[float, ...]]:
+    """Parse JointState bytes into ``(t_ns, frame_id, names (UTF-8 bytes), position)``."""
     view = memoryview(data)
     size = len(view)
     if size < 4:
@@ -182,6 +200,9 @@ def decode_joint_state(data: bytes) -> tuple[int, tuple[bytes, ...], tuple[float
         sec, nanosec = struct.unpack_from(e + 'iI', view, 4)
         pos = 12
         (flen,) = struct.unpack_from(e + 'I', view, pos)
+        if flen == 0 or pos + 4 + flen > size:
+            raise MessageError('truncated or malformed header.frame_id')
+        frame = bytes(view[pos + 4:pos + 3 + flen]).decode('utf-8', 'replace')
         pos += 4 + flen
         pos = _pad(pos, 4)
         (count,) = struct.unpack_from(e + 'I', view, pos)
@@ -213,5 +234,5 @@ def decode_joint_state(data: bytes) -> tuple[int, tuple[bytes, ...], tuple[float
     except struct.error as err:
         raise MessageError(f'truncated JointState ({size} bytes): {err}') from None
     if sec < 0 or nanosec >= _NS:
-        raise MessageError(f'invalid stamp sec={sec} nanosec={nanosec}')
-    return sec * _NS + nanosec, tuple(names), arrays[0]
+        raise MessageError(f'invalid stamp sec={sec} nanosec={nanosec}', None, frame)
+    return sec * _NS + nanosec, frame, tuple(names), arrays[0]

@@ -48,17 +48,23 @@ FIELDS: dict[str, tuple[str, ...]] = {
 # e_alpha: rad, e_alphadot: rad/s; cg_s: 0 forward .. 1 aft; in_deadzone, projecting, adapting,
 # mrac_ok: 0/1 flags; gamma_z, gamma_r, epsilon: the MRAC tuning active at that sample.
 
-#: QoS of the graph's topics: (reliability, durability, depth). Every data topic is published
-#: reliable + transient-local with a deep history, so a subscriber that joins a little late (a
-#: recorder, a restarted controller) can still get every sample; subscribers may ask for either
-#: durability. /diagnostics uses the ROS default (reliable, volatile).
+#: QoS of the graph's topics: (reliability, durability, depth), one entry per topic, chosen for
+#: what the topic carries. Every topic here is per-step data or periodic health, not latched
+#: state: publishers are reliable + VOLATILE, so a subscriber that joins (``ros2 topic echo``,
+#: a restarted controller) gets the next sample, never a replay of old ones, and any subscriber
+#: a user writes (default QoS: reliable, volatile, depth 10) matches. Reliable, because the
+#: lock-step advances only on received samples and a bag must be complete; depth 1000 is the
+#: writer's history that a slow reliable reader (the recorder) may fall behind by without loss.
+#: Subscriptions request reliable + volatile. A recorder must therefore subscribe before step 0:
+#: the plant waits for every node in its ``wait_for`` (and for a node named ``recorder`` that is
+#: on the graph when it starts). /diagnostics uses the ROS default depth for health messages.
 QOS: dict[str, tuple[str, str, int]] = {
-    '/plant/state': ('reliable', 'transient_local', 1000),
-    '/plant/applied': ('reliable', 'transient_local', 1000),
-    '/reference': ('reliable', 'transient_local', 1000),
-    '/baseline/output': ('reliable', 'transient_local', 1000),
-    '/mrac/output': ('reliable', 'transient_local', 1000),
-    '/clock': ('reliable', 'transient_local', 1000),
+    '/plant/state': ('reliable', 'volatile', 1000),
+    '/plant/applied': ('reliable', 'volatile', 1000),
+    '/reference': ('reliable', 'volatile', 1000),
+    '/baseline/output': ('reliable', 'volatile', 1000),
+    '/mrac/output': ('reliable', 'volatile', 1000),
+    '/clock': ('reliable', 'volatile', 1000),
     '/diagnostics': ('reliable', 'volatile', 100),
 }
 

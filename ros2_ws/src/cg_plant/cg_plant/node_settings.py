@@ -30,7 +30,8 @@ from dataclasses import dataclass
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.settings import setting, validate_settings
 
-__all__ = ['MODES', 'PlantNodeSettings', 'SampleTimeSettings', 'StateInputSettings']
+__all__ = ['MODES', 'PlantNodeSettings', 'RunIdSettings', 'SampleTimeSettings',
+           'StateInputSettings']
 
 MODES = ('lockstep', 'realtime')
 
@@ -51,6 +52,10 @@ class PlantNodeSettings:
                                 lo_open=True, hi=1.0e6, read_only=True)
     mrac_enabled: bool = setting(True, 'Expect u_ad from the MRAC node (false: baseline alone)',
                                  read_only=True)
+    reference_enabled: bool = setting(True, "Wait for the graph's reference node before step 0 "
+                                      '(false: the controllers take r from an outside '
+                                      'publisher, their parameter external_reference)',
+                                      read_only=True)
     mrac_timeout_s: float = setting(1.0, 'Wall time without u_ad after which the plant goes on '
                                     'with u_ad = 0 (MRAC lost)', unit='s', lo=0.0, lo_open=True,
                                     hi=600.0)
@@ -69,6 +74,10 @@ class PlantNodeSettings:
                                        read_only=True)
     diagnostics_period_s: float = setting(1.0, 'Period of the /diagnostics status', unit='s',
                                           lo=0.05, hi=60.0, read_only=True)
+    resend_period_s: float = setting(0.5, 'Lock-step: wall time after which the plant sends y_k '
+                                     'again while it waits for the inputs of step k, so a node '
+                                     'restarted mid-run picks the loop up (0: never)', unit='s',
+                                     lo=0.0, hi=60.0)
 
     def __post_init__(self) -> None:
         validate_settings(self)
@@ -103,6 +112,25 @@ class StateInputSettings:
         'in real-time mode; in lock-step there is never more than one unread state, and a '
         'replay or other producer that outpaces the controller needs the queue',
         read_only=True)
+    external_reference: bool = setting(
+        False, 'Take r from any /reference publisher (your own node, a joystick, ros2 topic '
+        'pub): the newest value holds until the next (zero-order hold), 0 before the first, '
+        "stamps ignored. false: r_k is paired by stamp with the graph's reference node",
+        read_only=True)
+
+    def __post_init__(self) -> None:
+        validate_settings(self)
+
+
+@dataclass(frozen=True)
+class RunIdSettings:
+    """The run a graph node belongs to (``cg_plant.run_source``)."""
+
+    run_id: str = setting('', 'Run id carried in header.frame_id of every sample; samples of '
+                          'another run are counted and ignored. The supervisor and the launch '
+                          'file give every node of a run the same one. Empty: the plant makes '
+                          "one up, the other nodes adopt the plant's (and re-adopt when a new "
+                          'plant run starts)', read_only=True)
 
     def __post_init__(self) -> None:
         validate_settings(self)

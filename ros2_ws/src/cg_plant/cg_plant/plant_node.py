@@ -23,23 +23,32 @@ Lock-step mode advances as soon as both inputs of step k arrived (deterministic,
 graph allows). Real-time mode steps on a wall-clock timer at ``rate_hz`` with a zero-order hold of
 the latest inputs and reports step-to-control latency and missed deadlines.
 
-Faults: no u_ad within ``mrac_timeout_s`` -> the plant goes on with u_ad = 0 (WARN on
-/diagnostics) and takes u_ad back as soon as the MRAC answers again; no u_bl within
+Faults (docs/faults.md): no u_ad within ``mrac_timeout_s`` -> the plant goes on with u_ad = 0
+(WARN on /diagnostics) and takes u_ad back as soon as the MRAC answers again; no u_bl within
 ``baseline_timeout_s`` -> the run ends with an error (exit code 3). Malformed input messages are
-rejected and counted, and the last good value stands in for them.
+rejected and counted, and the last good value stands in for them. Every sample carries the run id
+(``run_source``) in header.frame_id, and only inputs of this run and of the current step enter
+the loop; others are counted as foreign. Before step 0 the plant refuses to start (exit code 5)
+while another cg-mrac graph is on the ROS domain (nodes of the graph's names twice, or other
+publishers of the graph's topics); one appearing mid-run is reported (WARN) and never mixed in.
+In lock-step the plant sends y_k again every ``resend_period_s`` while it waits, so a node
+restarted mid-run (respawned reference or MRAC) picks the loop up.
 """
 from __future__ import annotations
 
 from array import array
+import os
 import time
 
 from cg_plant.cdr_vector import encode_time_message
+from cg_plant.exit_codes import EXIT_BASELINE_LOST, EXIT_GRAPH_INCOMPLETE, EXIT_OTHER_GRAPH
 from cg_plant.interfaces import NODE_NAMES
-from cg_plant.node_settings import PlantNodeSettings
+from cg_plant.node_settings import PlantNodeSettings, RunIdSettings
 from cg_plant.plant_settings import PlantSettings
-from cg_plant.ros_messages import diagnostic_array, MessageError, read_vector, VectorWriter
+from cg_plant.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
+from cg_plant.run_source import new_run_id
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rclpy.duration import Duration
@@ -47,11 +56,21 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-__all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'PlantNode', 'main']
+__all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'EXIT_OTHER_GRAPH', 'PlantNode',
+           'main']
 
-EXIT_BASELINE_LOST = 3
-EXIT_GRAPH_INCOMPLETE = 4
 WATCHDOG_PERIOD_S = 0.02
+#: How long a conflicting node may stay on the graph before it counts: a node that died without
+#: goodbye (SIGKILL) stays listed until its DDS lease expires (4 s with config/fastdds_graph.xml).
+GHOST_GRACE_S = 6.0
+#: Topics only this graph's own node publishes (the plant: the first two).
+_OWN_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/output',
+               '/reference')
+
+
+def domain_text() -> str:
+    """Return ``ROS_DOMAIN_ID=N`` of this process (0 when unset, as ROS takes it)."""
+    return f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '') or '0'}"
 
 
 class LatencyStats:
@@ -104,6 +123,7 @@ class PlantNode(Node):
         super().__init__(NODE_NAMES['plant'])
         self.params = SettingsParameters(self, PlantSettings(), self._on_plant_change)
         self.run_params = SettingsParameters(self, PlantNodeSettings())
+        self.run_id = SettingsParameters(self, RunIdSettings()).settings.run_id or new_run_id()
         cfg, run_cfg = self.params.settings, self.run_params.settings
         self.plant = cfg.make_plant()
         self.dt_ns = cfg.dt_ns
@@ -116,18 +136,28 @@ class PlantNode(Node):
         self._state_wall = 0.0
         self._u_bl: float | None = None   # inputs stamped t_k (lock-step), None = not yet in
         self._u_ad: float | None = None
-        self._bl_wall = self._ad_wall = 0.0  # arrival of the inputs stamped t_k
         self._bl_seen = self._ad_seen = 0.0  # arrival of any valid input
         self._good_bl = 0.0                # last good values (ZOH in real time, stand-in)
         self._good_ad = 0.0
         self._mrac = 'ok' if run_cfg.mrac_enabled else 'disabled'
         self.rejected = {'/baseline/output': 0, '/mrac/output': 0}
+        self.foreign = {'/baseline/output': 0, '/mrac/output': 0}
+        self._seen_bad = 0  # rejected + foreign at the last status
+        self._conflict_since: float | None = None  # another graph seen on the domain since
+        self._conflict = ''
+        self._recorder_seen = False
+        self._conflict_reported = False
+        self._ticking = False
+        self._period_s = 0.0
+        self._state_bytes = b''
+        self._sent_wall = 0.0  # last (re)send of y_k
+        self.resends = 0
         self.fallback_steps = 0
         self.mrac_losses = 0
         self.latency = LatencyStats()
         self._run_wall0 = 0.0
-        self._state = VectorWriter('/plant/state')
-        self._applied = VectorWriter('/plant/applied')
+        self._state = VectorWriter('/plant/state', self.run_id)
+        self._applied = VectorWriter('/plant/applied', self.run_id)
         self._pub_state = self.create_publisher(JointState, '/plant/state',
                                                 publisher_qos('/plant/state'))
         self._pub_applied = self.create_publisher(JointState, '/plant/applied',
@@ -144,8 +174,9 @@ class PlantNode(Node):
         self._watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watch)
         self.create_timer(run_cfg.diagnostics_period_s, self.publish_status)
         self.get_logger().info(
-            f'plant ready: {run_cfg.mode}, {self.n_steps} steps of {cfg.dt_s} s, '
-            f'mrac {self._mrac}; waiting for {sorted(self._expected_nodes())}')
+            f'plant ready: run {self.run_id}, {run_cfg.mode}, {self.n_steps} steps of '
+            f'{cfg.dt_s} s, mrac {self._mrac}, {domain_text()}; waiting for '
+            f'{sorted(self._expected_nodes())}')
 
     # ---- time and start-up -------------------------------------------------------------
     @property
@@ -159,16 +190,44 @@ class PlantNode(Node):
         return self.plant.k * self.dt_ns
 
     def _expected_nodes(self) -> set[str]:
-        names = {NODE_NAMES['baseline'], NODE_NAMES['reference']}
+        names = {NODE_NAMES['baseline']}
+        if self.run_params.settings.reference_enabled:
+            names.add(NODE_NAMES['reference'])
         if self._mrac != 'disabled':
             names.add(NODE_NAMES['mrac'])
+        if self._recorder_seen:
+            names.add(NODE_NAMES['recorder'])
         return names | set(self.run_params.settings.extra_nodes())
+
+    def _other_graph(self) -> str:
+        """Describe another cg-mrac graph on the domain ('' if none): names twice, publishers."""
+        names = [n for n, _ in self.get_node_names_and_namespaces()]
+        twice = sorted({n for n in NODE_NAMES.values() if names.count(n) > 1})
+        allowed = {'/plant/state': 1, '/plant/applied': 1,
+                   '/reference': 1 if self.run_params.settings.reference_enabled else 10 ** 6}
+        extra = [f'{self.count_publishers(t)} publishers on {t}' for t in _OWN_TOPICS
+                 if self.count_publishers(t) > allowed.get(t, 1)]
+        parts = ([f"nodes {', '.join('/' + n for n in twice)} twice"] if twice else []) + extra
+        return '; '.join(parts)
+
+    def _check_domain(self, now: float) -> bool:
+        """Return True while another graph has been on the domain for GHOST_GRACE_S."""
+        conflict = self._other_graph()
+        if not conflict:
+            self._conflict_since, self._conflict = None, ''
+            return False
+        self._conflict = conflict
+        if self._conflict_since is None:
+            self._conflict_since = now
+        return now - self._conflict_since >= GHOST_GRACE_S
 
     def _missing_nodes(self) -> set[str]:
         on_state = {i.node_name for i in self.get_subscriptions_info_by_topic('/plant/state')}
         on_applied = {i.node_name for i in
                       self.get_subscriptions_info_by_topic('/plant/applied')}
         extra = set(self.run_params.settings.extra_nodes())
+        if self._recorder_seen:
+            extra.add(NODE_NAMES['recorder'])
         missing = (self._expected_nodes() - extra - on_state) | (extra - on_state - on_applied)
         if not missing and self._pub_state.get_subscription_count() < len(on_state):
             missing = {'(matching /plant/state)'}
@@ -178,37 +237,60 @@ class PlantNode(Node):
         self._started = True
         self._run_wall0 = time.monotonic()
         self.get_logger().info('all nodes up: step 0')
-        if self.realtime:
-            rate = self.run_params.settings.rate_hz or 1.0 / self.params.settings.dt_s
-            self._period_s = 1.0 / rate
-            self.create_timer(self._period_s, self._tick)
         self._publish_state()
+
+    def _start_clock(self) -> None:
+        """Real time: step 0 is answered (u_bl_0 in); the wall-clock steps start now."""
+        rate = self.run_params.settings.rate_hz or 1.0 / self.params.settings.dt_s
+        self._period_s = 1.0 / rate
+        self._run_wall0 = time.monotonic()
+        self._ticking = True
+        self.create_timer(self._period_s, self._tick)
 
     # ---- inputs -----------------------------------------------------------------------
     def _read(self, topic: str, data: bytes, last_good: float) -> tuple[int | None, float]:
-        """Return (stamp, first value) of an input; (stamp or None, ``last_good``) if malformed."""
+        """
+        Return (stamp, first value) of an input of this run; (None, ...) if it is not one.
+
+        A malformed input of this run gives its stamp and ``last_good`` (it stands in); an input
+        of another run (foreign) or without a readable stamp gives stamp None.
+        """
         try:
-            t_ns, values = read_vector(topic, data)
-            return t_ns, float(values[0])
+            t_ns, frame_id, values = read_sample(topic, data)
+            value = float(values[0])
         except MessageError as err:
+            if err.frame_id is not None and err.frame_id != self.run_id:
+                self.foreign[topic] += 1
+                return None, last_good
             self.rejected[topic] += 1
             self.get_logger().warn(f'rejected message #{self.rejected[topic]} on {topic}: {err}; '
                                    f'holding {last_good}', throttle_duration_sec=1.0)
             return err.t_ns, last_good
+        if frame_id != self.run_id:
+            self.foreign[topic] += 1
+            self.get_logger().warn(f'{topic}: sample of another run ({frame_id!r}, this run '
+                                   f'{self.run_id!r}) ignored', throttle_duration_sec=1.0)
+            return None, last_good
+        return t_ns, value
 
     def _on_baseline(self, data: bytes) -> None:
         t_ns, value = self._read('/baseline/output', data, self._good_bl)
+        if t_ns is None:
+            return
         self._good_bl = value
         self._bl_seen = time.monotonic()
         if self.realtime:
             self.latency.answered(t_ns, self._bl_seen)
         if self._started and t_ns == self.t_ns and self._u_bl is None:
             self._u_bl = value
-            self._bl_wall = time.monotonic()
+            if self.realtime and not self._ticking:
+                self._start_clock()
             self._try_step()
 
     def _on_mrac(self, data: bytes) -> None:
         t_ns, value = self._read('/mrac/output', data, self._good_ad)
+        if t_ns is None:
+            return
         self._good_ad = value
         self._ad_seen = time.monotonic()
         if self.realtime:
@@ -218,15 +300,14 @@ class PlantNode(Node):
             self._report(DiagnosticStatus.OK, 'mrac back: u_ad applied again')
         if self._started and t_ns == self.t_ns and self._u_ad is None:
             self._u_ad = value
-            self._ad_wall = time.monotonic()
             self._try_step()
 
     # ---- stepping ---------------------------------------------------------------------
     def _publish_state(self) -> None:
         y = self.plant.measure()
         self._u_bl = self._u_ad = None
-        state = self._state.fill(self.t_ns, y)
-        self._state_wall = time.monotonic()
+        state = self._state_bytes = self._state.fill(self.t_ns, y)
+        self._state_wall = self._sent_wall = time.monotonic()
         if self.realtime:
             self.latency.published(self.t_ns, self._state_wall, 1 + (self._mrac == 'ok'))
         self._pub_state.publish(state)  # the critical message first, then the clock
@@ -259,7 +340,7 @@ class PlantNode(Node):
 
     def _tick(self) -> None:
         """Real-time step: apply the latest inputs (ZOH), then sense and publish the next y."""
-        if self.exit_code is not None:
+        if self.exit_code is not None or self.k >= self.n_steps:
             return
         lat = self.latency
         lat.ticks += 1
@@ -277,8 +358,20 @@ class PlantNode(Node):
         now = time.monotonic()
         cfg = self.run_params.settings
         if not self._started:
+            if not self._recorder_seen and NODE_NAMES['recorder'] in {
+                    n for n, _ in self.get_node_names_and_namespaces()}:
+                # A recorder on the graph records this run: wait for it like for wait_for.
+                self._recorder_seen = True
+                self.get_logger().info('recorder on the graph: waiting for it before step 0')
+            if self._check_domain(now):
+                self._finish(EXIT_OTHER_GRAPH, f'another cg-mrac graph is on {domain_text()} '
+                             f'({self._conflict}): not starting; stop it or use another '
+                             'ROS_DOMAIN_ID')
+                return
             missing = self._missing_nodes()
-            if not missing and cfg.extra_nodes():
+            if not missing and self._conflict:
+                return  # wait: a killed node's ghost goes within GHOST_GRACE_S
+            if not missing and (cfg.extra_nodes() or self._recorder_seen):
                 # The plant sees the extra node (recorder) subscribed, but the other publishers
                 # (baseline, reference, MRAC) may match it a little later: give discovery time.
                 self._all_up_wall = self._all_up_wall or now
@@ -290,6 +383,8 @@ class PlantNode(Node):
                 self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after '
                              f'{cfg.start_timeout_s} s: no {sorted(missing)} on /plant/state')
             return
+        if not self._inputs_in():
+            self._resend(now)
         if self.realtime:
             bl_wait = now - max(self._bl_seen, self._run_wall0)
             ad_wait = now - max(self._ad_seen, self._run_wall0)
@@ -311,6 +406,15 @@ class PlantNode(Node):
                          f'mrac lost: no u_ad for {ad_timeout} s at t = {self.t_ns * 1e-9:.3f} s;'
                          ' continuing on u_bl alone (u_ad = 0)')
             self._try_step()
+
+    def _resend(self, now: float) -> None:
+        """Lock-step: send y_k again while its inputs are late (a restarted node needs it)."""
+        period = self.run_params.settings.resend_period_s
+        if self.realtime or not period or not self._state_bytes or now - self._sent_wall < period:
+            return
+        self._sent_wall = now
+        self.resends += 1
+        self._pub_state.publish(self._state_bytes)
 
     def _finish(self, code: int, message: str) -> None:
         self.exit_code = code
@@ -335,6 +439,10 @@ class PlantNode(Node):
                   ('mrac_losses', self.mrac_losses), ('fallback_steps', self.fallback_steps),
                   ('rejected_u_bl', self.rejected['/baseline/output']),
                   ('rejected_u_ad', self.rejected['/mrac/output']),
+                  ('foreign_u_bl', self.foreign['/baseline/output']),
+                  ('foreign_u_ad', self.foreign['/mrac/output']),
+                  ('resends', self.resends), ('run_id', self.run_id),
+                  ('other_graph', self._conflict),
                   ('steps_per_s', round(self.k / elapsed, 1) if elapsed > 0 else 0.0)]
         if self.realtime:
             values += self.latency.summary()
@@ -355,13 +463,25 @@ class PlantNode(Node):
         """Periodic health on /diagnostics."""
         if self.exit_code is not None:
             return
-        bad = sum(self.rejected.values())
+        bad_now = sum(self.rejected.values()) + sum(self.foreign.values())
+        bad, self._seen_bad = bad_now - self._seen_bad, bad_now
+        if self._started:
+            self._check_domain(time.monotonic())
         if not self._started:
             level, message = DiagnosticStatus.OK, 'waiting for nodes'
         elif self._mrac == 'lost':
             level, message = DiagnosticStatus.WARN, 'mrac lost: running on u_bl alone'
+        elif self._conflict and time.monotonic() - self._conflict_since >= GHOST_GRACE_S:
+            level, message = DiagnosticStatus.WARN, (
+                f'another cg-mrac graph on {domain_text()} ({self._conflict}): its samples are '
+                'ignored')
+            if not self._conflict_reported:
+                self._conflict_reported = True
+                self._report(level, message)
+                return
         elif bad:
-            level, message = DiagnosticStatus.WARN, f'{bad} malformed input message(s) rejected'
+            level, message = DiagnosticStatus.WARN, (
+                f'{bad} input message(s) rejected or foreign in the last period')
         else:
             level, message = DiagnosticStatus.OK, 'running'
         self._pub_diag.publish(diagnostic_array(self.t_ns, 'plant', level, message,

@@ -36,8 +36,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from std_msgs.msg import Header
 
-__all__ = ['MessageError', 'VectorWriter', 'diagnostic_array', 'ns_to_stamp', 'read_vector',
-           'stamp_to_ns']
+__all__ = ['MessageError', 'VectorWriter', 'diagnostic_array', 'ns_to_stamp', 'read_sample',
+           'read_vector', 'stamp_to_ns']
 
 _NS = 1_000_000_000
 _CODECS = {topic: VectorCodec(fields) for topic, fields in FIELDS.items()}
@@ -55,12 +55,26 @@ def stamp_to_ns(stamp: Time) -> int:
 
 
 class VectorWriter:
-    """Serialises the samples of ``topic``: ``fill`` returns the JointState bytes to publish."""
+    """
+    Serialises the samples of ``topic``: ``fill`` returns the JointState bytes to publish.
 
-    def __init__(self, topic: str) -> None:
+    ``frame_id`` is the run id every sample carries in header.frame_id (``run_source``).
+    """
+
+    def __init__(self, topic: str, frame_id: str = '') -> None:
         self.topic = topic
         self.fields = FIELDS[topic]
-        self._codec = _CODECS[topic]
+        self._codec = VectorCodec(self.fields, frame_id)
+
+    @property
+    def frame_id(self) -> str:
+        """Return the header.frame_id (run id) of the samples written."""
+        return self._codec.frame_id
+
+    def set_frame_id(self, frame_id: str) -> None:
+        """Write ``frame_id`` into the samples from now on (a controller adopted a run id)."""
+        if frame_id != self._codec.frame_id:
+            self._codec = VectorCodec(self.fields, frame_id)
 
     def fill(self, t_ns: int, values: Sequence[float]) -> bytes:
         """Return the serialised sample stamped ``t_ns`` holding ``values`` (one per field)."""
@@ -92,6 +106,20 @@ def read_vector(topic: str, data: bytes) -> tuple[int, np.ndarray]:
     except MessageError as err:
         raise MessageError(f'{topic}: {err}', err.t_ns) from None
     return t_ns, np.array(values, dtype=float)
+
+
+def read_sample(topic: str, data: bytes) -> tuple[int, str, np.ndarray]:
+    """
+    Return ``(t_ns, frame_id, values)`` of a serialised named vector on ``topic``.
+
+    As ``read_vector``, plus the header.frame_id (the sender's run id); a ``MessageError``
+    carries ``t_ns`` and ``frame_id`` when the bytes got that far.
+    """
+    try:
+        t_ns, frame_id, values = _CODECS[topic].decode_framed(data)
+    except MessageError as err:
+        raise MessageError(f'{topic}: {err}', err.t_ns, err.frame_id) from None
+    return t_ns, frame_id, np.array(values, dtype=float)
 
 
 def _text(value: object) -> str:

@@ -59,19 +59,17 @@ def publisher_qos(topic: str) -> QoSProfile:
     return _profile(*QOS[topic])
 
 
-def subscriber_qos(topic: str, *, history: bool = True, newest_only: bool = False) -> QoSProfile:
+def subscriber_qos(topic: str, *, newest_only: bool = False) -> QoSProfile:
     """
-    Return the QoS of a subscriber of ``topic``.
+    Return the QoS of a subscriber of ``topic``: reliable, volatile (``interfaces.QOS``).
 
-    ``history=False``: volatile, no samples sent before the subscription existed.
     ``newest_only=True``: keep-last 1, a sample not yet taken when the next arrives is replaced
     by it. A controller answers y_k before the plant can send y_{k+1}, so in lock-step nothing
     is ever replaced; in real time a controller that fell behind skips to the newest state
     instead of working through stale ones (bounded latency).
     """
     reliability, durability, depth = QOS[topic]
-    return _profile(reliability, durability if history else 'volatile',
-                    1 if newest_only else depth)
+    return _profile(reliability, durability, 1 if newest_only else depth)
 
 
 def make_executor() -> Executor:

@@ -1,0 +1,24 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS profile of the cg-mrac graph's processes: a participant lease of 4 s (Fast DDS's
+  default is 20 s). A node that dies without saying goodbye (SIGKILL, a crash) then vanishes from
+  every other participant's view of the graph within 4 s instead of 20 s, so the checks for
+  another graph on the domain (docs/faults.md) do not mistake a just-killed node for a live one,
+  and a respawned node is not shown twice for long. Everything else stays at Fast DDS's defaults
+  (shared memory + UDPv4 on the host).
+  The supervisor and the launch file set FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x, ROS 2
+  Jazzy) and FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x) to this file for the nodes they start,
+  unless one of them is set already (your own profile wins).
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="cg_mrac_graph" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>4</sec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>

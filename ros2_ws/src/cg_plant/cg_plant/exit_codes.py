@@ -1,0 +1,42 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Exit codes of the graph's processes and of the supervisor (one list; docs/faults.md).
+
+A node and the supervisor use the same number for the same outcome, so the supervisor passes a
+node's verdict on unchanged. 128 + N: ended by signal N (the supervisor only; a node ended by a
+signal exits 0).
+"""
+from __future__ import annotations
+
+__all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_BASELINE_LOST', 'EXIT_DISK_FULL', 'EXIT_GRAPH_INCOMPLETE',
+           'EXIT_NODE_DIED', 'EXIT_OK', 'EXIT_OTHER_GRAPH', 'EXIT_TIMEOUT']
+
+#: The run completed.
+EXIT_OK = 0
+#: A node whose loss ends the run died (recorder, or a node that used up its respawns).
+EXIT_NODE_DIED = 1
+#: Bad parameters or arguments: nothing was started.
+EXIT_BAD_PARAMETERS = 2
+#: The baseline stopped answering (or its process died): the run ended.
+EXIT_BASELINE_LOST = 3
+#: The graph did not come up within start_timeout_s.
+EXIT_GRAPH_INCOMPLETE = 4
+#: Another cg-mrac graph is on this ROS domain: refused before step 0.
+EXIT_OTHER_GRAPH = 5
+#: The recorder's disk is full: recording stopped, the run stopped cleanly.
+EXIT_DISK_FULL = 6
+#: The supervisor's wall-time limit was reached.
+EXIT_TIMEOUT = 124
