@@ -4,18 +4,22 @@
 parameter file and always kills what is left; ``Probe`` is an rclpy node in the test process
 (own context, own spin thread) that records the graph's topics by stamp and calls services;
 ``simulate_alpha`` is the in-process loop of ``cg_bringup.simulator`` with MRAC retunes at given
-steps (the reference a live retune is checked against).
+steps (the reference a live retune is checked against). ``Supervised`` runs the ``supervisor``
+executable as a user does (its stderr in a file, the pids of what it started), and
+``bag_columns`` reads a recorded topic back with an independent reader (mcap_ros2).
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import threading
 import time
 from typing import Any, Callable, Mapping
 
-from cg_bringup.graph import graph_nodes, node_command, NODES, write_params
+from cg_bringup.graph import find_executable, graph_nodes, node_command, NODES, write_params
 from cg_bringup.reference import reference_value
 from cg_bringup.scenario import Scenario
 from cg_mrac.laws import make_law
@@ -31,7 +35,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-__all__ = ['PROBE_NAME', 'NodeProcesses', 'Probe', 'simulate_alpha', 'wait_until']
+__all__ = ['PROBE_NAME', 'NodeProcesses', 'Probe', 'Supervised', 'alive', 'bag_columns',
+           'simulate_alpha', 'wait_until']
 
 PROBE_NAME = 'probe'
 
@@ -109,10 +114,96 @@ class NodeProcesses:
         self.kill_all()
 
 
+def alive(pid: int) -> bool:
+    """Return True while process ``pid`` exists and is not a zombie."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
+            return handle.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+class Supervised:
+    """
+    The ``supervisor`` executable run as a user runs it, its stderr in ``<log_dir>/sup.err``.
+
+    ``pids()`` maps node -> pid of every process it said it started (respawns too: the newest).
+    """
+
+    def __init__(self, log_dir: Path, *args: str, env: Mapping[str, str] | None = None) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.err_path = self.log_dir / 'sup.err'
+        self._err = open(self.err_path, 'w', encoding='utf-8')
+        exe = find_executable('cg_bringup', 'supervisor')
+        self.proc = subprocess.Popen([str(exe), '--log-dir', str(self.log_dir), *args],
+                                     stdout=self._err, stderr=subprocess.STDOUT,
+                                     env=dict(env) if env is not None else None,
+                                     start_new_session=True)
+
+    def text(self) -> str:
+        """What the supervisor printed so far."""
+        return self.err_path.read_text(encoding='utf-8', errors='replace')
+
+    def pids(self) -> dict[str, int]:
+        """Node -> pid of the newest process the supervisor started for it."""
+        return {m.group(1): int(m.group(2))
+                for m in re.finditer(r'started (\w+) \(pid (\d+)\)', self.text())}
+
+    def all_pids(self) -> list[int]:
+        """Every pid the supervisor started (respawns included)."""
+        return [int(p) for p in re.findall(r'started \w+ \(pid (\d+)\)', self.text())]
+
+    def node_log(self, name: str) -> str:
+        """Text of node ``name``'s log."""
+        return (self.log_dir / f'{name}.log').read_text(encoding='utf-8', errors='replace')
+
+    def wait(self, timeout_s: float) -> int:
+        """Wait for the supervisor to end; return its exit code."""
+        return self.proc.wait(timeout=timeout_s)
+
+    def close(self) -> None:
+        """Kill the supervisor's process group if still there (the test failed)."""
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+        for pid in self.all_pids():
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        self._err.close()
+
+    def __enter__(self) -> 'Supervised':
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def bag_columns(bag: Path, topic: str) -> tuple[np.ndarray, dict[str, np.ndarray], list[str]]:
+    """
+    Read ``topic`` of a recorded bag with mcap_ros2: (stamps ns, field -> values, frame_ids).
+
+    Sorted by stamp; every message is kept (duplicates show as repeated stamps).
+    """
+    from mcap_ros2.reader import read_ros2_messages
+
+    mcap = next(Path(bag).glob('*.mcap'))
+    rows = []
+    for m in read_ros2_messages(str(mcap), topics=[topic]):
+        msg = m.ros_msg
+        rows.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                     tuple(msg.position), msg.header.frame_id))
+    rows.sort(key=lambda row: row[0])
+    stamps = np.array([r[0] for r in rows], dtype=np.int64)
+    values = np.array([r[1] for r in rows], dtype=float).reshape(len(rows), len(FIELDS[topic]))
+    cols = {name: values[:, i] for i, name in enumerate(FIELDS[topic])}
+    return stamps, cols, [r[2] for r in rows]
+
+
 def _qos(depth: int = 100000) -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 class Probe:

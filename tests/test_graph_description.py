@@ -138,7 +138,7 @@ def test_launch_file_starts_what_the_supervisor_starts(monkeypatch):
     assert {'scenario', 'cg', 'mode', 'record'} <= declared
     opaque = [e for e in entities if type(e).__name__ == 'OpaqueFunction'][0]
     context = {'scenario': 'cg_drift', 'cg': '0.25', 'mode': 'realtime', 'record': '',
-               'mrac': 'true', 'duration_s': ''}
+               'mrac': 'true', 'reference': 'true', 'duration_s': ''}
     actions = opaque.kwargs['function'](context)
     expected = graph.build_params(scenario='cg_drift', sets=['plant.cg_s_start=0.25'],
                                   mode='realtime')
@@ -146,15 +146,38 @@ def test_launch_file_starts_what_the_supervisor_starts(monkeypatch):
         (s.package, s.executable, s.name) for s in graph.graph_nodes(expected)]
     files = {n['parameters'][0] for n in made['nodes']}
     assert len(files) == 1  # one parameter file for every node
-    assert graph.load_params(files.pop()) == expected
-    assert any(type(a).__name__ == 'RegisterEventHandler' for a in actions)  # plant ends it
+    loaded = graph.load_params(files.pop())
+    run_ids = {section['ros__parameters'].pop('run_id') for section in loaded.values()}
+    assert len(run_ids) == 1 and run_ids.pop().startswith('run-')  # one new run id for all
+    for section in expected.values():
+        assert section['ros__parameters'].pop('run_id') == ''  # the shipped file has none
+    assert loaded == expected
+    # Each node's exit policy becomes launch's respawn / shutdown.
+    for kwargs, spec in zip(made['nodes'], graph.graph_nodes(expected)):
+        assert kwargs['respawn'] is (spec.on_exit == graph.RESPAWN)
+        if spec.on_exit == graph.RESPAWN:
+            assert kwargs['respawn_max_retries'] == spec.max_respawns > 0
+            assert kwargs['respawn_delay'] == spec.respawn_delay_s
+    handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
+    assert len(handlers) == sum(s.on_exit != graph.RESPAWN for s in graph.graph_nodes(expected))
     # Recording puts the recorder first and makes the plant wait for it.
     made['nodes'].clear()
     opaque.kwargs['function']({**context, 'record': '/tmp/bag'})
     assert made['nodes'][0]['executable'] == graph.RECORDER.executable
-    assert {'output_dir': '/tmp/bag'} in made['nodes'][0]['parameters']
+    assert {'output_dir': '/tmp/bag', 'use_sim_time': False} in made['nodes'][0]['parameters']
     params = graph.load_params(made['nodes'][1]['parameters'][0])
     assert params['plant']['ros__parameters']['wait_for'] == graph.RECORDER.name
+    # Without the reference node the controllers take r from outside publishers.
+    made['nodes'].clear()
+    opaque.kwargs['function']({**context, 'reference': 'false'})
+    assert graph.RECORDER.name not in {n['name'] for n in made['nodes']}
+    assert 'reference' not in {n['name'] for n in made['nodes']}
+    params = graph.load_params(made['nodes'][0]['parameters'][0])
+    assert params['plant']['ros__parameters']['reference_enabled'] is False
+    assert params['mrac']['ros__parameters']['external_reference'] is True
+    # A bad number names the argument.
+    with pytest.raises(ValueError, match='duration_s'):
+        opaque.kwargs['function']({**context, 'duration_s': 'abc'})
 
 
 def test_parameter_descriptors_come_from_the_settings(tmp_path):

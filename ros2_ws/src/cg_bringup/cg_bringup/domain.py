@@ -104,27 +104,45 @@ def find_graph(discovery_s: float = 1.0, grace_s: float = GHOST_GRACE_S) -> list
     """
     List what of a cg-mrac graph is on the current ROS domain ([] if nothing).
 
-    Watches the domain for ``discovery_s`` (DDS discovery), then, if something is there, up
-    to ``grace_s`` more for it to go (the ghost of a killed node goes when its lease expires).
+    Watches the domain for ``discovery_s`` (DDS discovery). A graph whose plant is stepping
+    (/plant/state samples arrive) is there: listed at once. Names and publishers alone may be
+    the ghosts of killed nodes, which go when their lease expires: they are listed only if still
+    there ``grace_s`` later.
     """
     import rclpy
     from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
     from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
 
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = rclpy.create_node(f'cg_mrac_domain_check_{os.getpid()}', context=context,
                                  enable_rosout=False, start_parameter_services=False)
-        end = time.monotonic() + discovery_s
-        items = _graph_items(node)
-        while time.monotonic() < end:
-            time.sleep(0.05)
-            items = _graph_items(node) or items
-        end = time.monotonic() + (grace_s if items else 0.0)
-        while items and time.monotonic() < end:
-            time.sleep(0.1)
+        samples: list[bytes] = []
+        node.create_subscription(JointState, '/plant/state', samples.append,
+                                 QoSProfile(depth=10), raw=True)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+
+        def look(seconds: float, until_empty: bool) -> list[str]:
+            end = time.monotonic() + seconds
             items = _graph_items(node)
+            while time.monotonic() < end and not samples:
+                executor.spin_once(timeout_sec=0.05)
+                items = _graph_items(node) if until_empty else (_graph_items(node) or items)
+                if until_empty and not items:
+                    break
+            return items
+
+        items = look(discovery_s, until_empty=False)
+        if items and not samples:
+            items = look(grace_s, until_empty=True)
+        if samples:
+            items = ['/plant/state samples arriving (a graph is running)'] + items
+        executor.shutdown()
         node.destroy_node()
         return items
     finally:

@@ -33,6 +33,7 @@ from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from cg_plant.run_source import FOREIGN, NEW_RUN, RunSource
+from cg_plant.sample_pairing import OK, SamplePairing
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -49,7 +50,8 @@ class ReferenceNode(Node):
         self.sample_time = SettingsParameters(self, SampleTimeSettings())
         self.source = RunSource(SettingsParameters(self, RunIdSettings()).settings.run_id)
         self._next_ns = 0  # first stamp not yet published
-        self._last_state_ns: int | None = None
+        # The stamp checks of the controllers: a far-ahead stamp must not move r on.
+        self._stamps = SamplePairing(self.sample_time.settings.dt_ns)
         self._out = VectorWriter('/reference', self.source.run_id or '')
         self._pub = self.create_publisher(JointState, '/reference', publisher_qos('/reference'))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
@@ -73,7 +75,7 @@ class ReferenceNode(Node):
                 self.get_logger().warn(f'/plant/state: message without a valid stamp skipped '
                                        f'({len(data)} bytes): {err}', throttle_duration_sec=1.0)
                 return
-        verdict = self.source.classify_state(frame_id, t_ns, self._last_state_ns)
+        verdict = self.source.classify_state(frame_id, t_ns, self._stamps.last_ns)
         if verdict == FOREIGN:
             self.get_logger().warn(f'/plant/state of another run ({frame_id!r}) ignored',
                                    throttle_duration_sec=1.0)
@@ -82,8 +84,11 @@ class ReferenceNode(Node):
             self.source.adopt(frame_id)
             self._out.set_frame_id(self.source.run_id or '')
             self._next_ns = 0
+            self._stamps.reset()
             self.get_logger().info(f'run {self.source.run_id!r}: reference from t = 0')
-        self._last_state_ns = t_ns
+        if self._stamps.check_state(t_ns) != OK:
+            return  # stale, a re-sent state, or a stamp far ahead: nothing moves
+        self._stamps.release(t_ns)
         if t_ns >= self._next_ns:
             self._publish_r(t_ns)
         ahead = t_ns + self.sample_time.settings.dt_ns
@@ -98,7 +103,8 @@ class ReferenceNode(Node):
         self._diag_pub.publish(diagnostic_array(
             last, 'reference', DiagnosticStatus.OK, 'running',
             [('t_s', last * 1e-9), ('profile', self.params.settings.profile),
-             ('run_id', self.source.run_id or ''), ('foreign_state', self.source.foreign)],
+             ('run_id', self.source.run_id or ''), ('foreign_state', self.source.foreign),
+             ('ahead_samples', self._stamps.ahead), ('stale_samples', self._stamps.stale)],
             hardware_id='reference'))
 
 

@@ -107,6 +107,14 @@ class SamplePairing:
         self._jump_ns = None
         return OK
 
+    def release(self, t_ns: int) -> None:
+        """
+        Mark ``t_ns`` as taken after ``check_state`` said ``OK``, without pairing anything.
+
+        For a node that uses the stamp checks alone (the reference node).
+        """
+        self.last_ns = t_ns
+
     def add_state(self, t_ns: int, y: np.ndarray) -> None:
         """Store the sensed state stamped ``t_ns`` (after ``check_state`` said ``OK``)."""
         self._y[t_ns] = y

@@ -1,0 +1,383 @@
+"""
+The fault matrix (docs/faults.md): each documented fault, caused for real, as users meet it.
+
+Real node processes over DDS, started by the ``supervisor`` executable (or by hand, as ``ros2
+run`` does, through ``NodeProcesses``); recorded bags are read back with mcap_ros2. Each test
+names the item of the fault list it covers; every trajectory the graph flies through a fault
+that must not touch it is compared with the in-process simulator, exactly.
+
+1. node deaths: MRAC respawned (plant on u_bl alone meanwhile, then u_ad back), reference
+   respawned (the run stays exact), baseline death ends the run with exit 3;
+2. a second graph on the domain: refused before step 0 (exit 5), never mixed in;
+3. SIGKILL of the supervisor: the nodes go with it, the bag is complete, the next run is exact;
+4. a state with a far-future stamp / NaN / another run's id changes nothing;
+5. restarting only the plant: the controllers start the new run over.
+(6: tests/test_node_signals.py; 7: tests/test_reindex.py and the recorder test below; 8:
+tests/test_recorder_disk_full.py.)
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+
+from cg_bringup.graph import build_params, RECORDER
+from cg_bringup.scenario import SCENARIOS
+from cg_bringup.simulator import simulate
+from cg_plant.exit_codes import EXIT_BASELINE_LOST, EXIT_OTHER_GRAPH
+from cg_plant.interfaces import FIELDS
+from cg_plant.ros_messages import stamp_to_ns
+from diagnostic_msgs.msg import DiagnosticStatus
+from graph_helpers import (alive, bag_columns, NodeProcesses, Probe, PROBE_NAME, Supervised,
+                           wait_until)
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+import yaml
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+S = 1_000_000_000
+DT = 0.01
+#: The scenario most faults are flown in: aft c.g., square wave, the MRAC adapting.
+ARGS = ('--scenario', 'fig3_aft', '--set', f'plant.dt_s={DT}')
+
+
+def _scenario(duration_s: float):
+    return SCENARIOS['fig3_aft'].replace(duration_s=duration_s, plant={'dt_s': DT})
+
+
+def _wait_stepping(sup: Supervised, timeout_s: float = 120.0) -> None:
+    wait_until(lambda: (sup.log_dir / 'plant.log').is_file()
+               and 'all nodes up' in sup.node_log('plant'), timeout_s, 'the graph to start')
+
+
+def _assert_exact(bag, scenario) -> None:
+    """The bag's /plant/applied is the in-process simulation, every step once, exactly."""
+    t, cols, _ = bag_columns(bag, '/plant/applied')
+    assert len(t) > 0
+    np.testing.assert_array_equal(t, np.arange(scenario.n_steps) * scenario.plant.dt_ns)
+    assert np.max(np.abs(cols['alpha_true'] - simulate(scenario).alpha)) == 0.0
+
+
+# ---- item 1: node deaths, handled per node by the graph's policy ---------------------------------
+@pytest.mark.timeout(300)
+def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
+    bag = tmp_path / 'bag'
+    with Supervised(tmp_path / 'log', *ARGS, '--mode', 'realtime', '--duration-s', '25',
+                    '--record', str(bag)) as sup:
+        _wait_stepping(sup)
+        time.sleep(6.0)
+        first = sup.pids()['mrac']
+        os.kill(first, signal.SIGKILL)
+        code = sup.wait(180)
+        text = sup.text()
+    assert code == 0, text
+    assert 'mrac died (exit code -9' in text and 'respawning in 1 s (1 of 3)' in text
+    assert sup.pids()['mrac'] != first
+    t, cols, _ = bag_columns(bag, '/plant/applied')
+    ok, u_ad = cols['mrac_ok'], cols['u_ad']
+    off = np.flatnonzero(ok == 0.0)
+    # One fallback stretch: u_ad exactly 0 in it (the plant does not hold the dead MRAC's last
+    # u_ad), mrac_ok 1 before and after, and u_ad really applied again after it.
+    assert off.size >= 50, off.size
+    assert np.all(np.diff(off) == 1)
+    assert np.all(u_ad[off] == 0.0)
+    assert np.all(ok[:off[0]] == 1.0) and np.all(ok[off[-1] + 1:] == 1.0)
+    assert np.count_nonzero(u_ad[off[-1] + 1:]) > 100
+    # The restarted MRAC starts from zero gains: K_r is 0.0 at its first sample (after the
+    # longest gap in its stamps: the time it was away).
+    mt, mcols, _ = bag_columns(bag, '/mrac/output')
+    back = int(np.argmax(np.diff(mt))) + 1
+    assert mt[back] - mt[back - 1] > S // 2
+    assert mcols['K_r'][back] == 0.0 and mcols['K_r'][back - 1] != 0.0
+    plant = sup.node_log('plant')
+    assert 'mrac lost' in plant and 'mrac back' in plant
+
+
+@pytest.mark.timeout(300)
+def test_item1_reference_sigkill_respawns_and_the_run_stays_exact(tmp_path):
+    scenario = _scenario(30.0)
+    bag = tmp_path / 'bag'
+    # The loop waits for r while the reference restarts (a new Python process: seconds on a
+    # loaded machine): give the baseline's timeout room for it.
+    with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '30', '--record', str(bag),
+                    '--set', 'plant.mrac_timeout_s=60.0',
+                    '--set', 'plant.baseline_timeout_s=30.0') as sup:
+        _wait_stepping(sup)
+        time.sleep(1.0)
+        os.kill(sup.pids()['reference'], signal.SIGKILL)
+        code = sup.wait(240)
+        text = sup.text()
+    assert code == 0, text
+    assert 'reference died (exit code -9' in text and 'respawning' in text
+    assert 'resends=0' not in sup.node_log('plant')  # the plant re-sent y_k to the new node
+    _assert_exact(bag, scenario)
+
+
+@pytest.mark.timeout(300)
+def test_item1_baseline_sigkill_ends_the_run_with_exit_3(tmp_path):
+    with Supervised(tmp_path, '--duration-s', '600', '--no-mrac') as sup:
+        _wait_stepping(sup)
+        pids = sup.pids()
+        os.kill(pids['baseline'], signal.SIGKILL)
+        code = sup.wait(60)
+        text = sup.text()
+    assert code == EXIT_BASELINE_LOST, text
+    assert 'baseline died (exit code -9' in text and 'baseline lost' in text
+    assert not [name for name, pid in pids.items() if alive(pid)]
+
+
+# ---- item 2: a second graph on the same domain ------------------------------------------------
+@pytest.mark.timeout(400)
+def test_item2_a_second_graph_is_refused_and_the_first_run_is_untouched(tmp_path):
+    scenario = _scenario(600.0)
+    bag = tmp_path / 'a_bag'
+    with Supervised(tmp_path / 'a', *ARGS, '--duration-s', '600', '--record', str(bag)) as a:
+        _wait_stepping(a)
+        with Supervised(tmp_path / 'b', *ARGS, '--duration-s', '5') as b:
+            b_code = b.wait(60)
+            b_text = b.text()
+        # A plant started by hand (ros2 run) refuses too.
+        params = build_params(scenario=scenario)
+        with NodeProcesses(params, tmp_path / 'hand') as hand:
+            hand.start('plant')
+            hand.procs['plant'].wait(timeout=60)
+            plant_code, plant_log = hand.procs['plant'].returncode, hand.log('plant')
+        a_running = a.proc.poll() is None
+        os.kill(a.proc.pid, signal.SIGINT)  # enough: A's record is checked up to here
+        a_code = a.wait(120)
+        a_text = a.text()
+    domain = os.environ['ROS_DOMAIN_ID']
+    assert b_code == EXIT_OTHER_GRAPH, b_text
+    line = [ln for ln in b_text.splitlines() if 'another cg-mrac graph' in ln]
+    assert len(line) == 1 and f'ROS_DOMAIN_ID={domain}' in line[0], b_text
+    assert 'started' not in b_text  # refused before anything started
+    assert plant_code == EXIT_OTHER_GRAPH, plant_log
+    assert f'another cg-mrac graph is on ROS_DOMAIN_ID={domain}' in plant_log
+    assert a_running and a_code == 128 + signal.SIGINT, a_text
+    t, _, _ = bag_columns(bag, '/plant/applied')
+    _assert_exact(bag, scenario.replace(duration_s=len(t) * DT))
+    bt, _, frames = bag_columns(bag, '/baseline/output')
+    assert len(bt) in (len(t), len(t) + 1) and len(set(frames)) == 1  # nothing foreign
+
+
+@pytest.mark.timeout(400)
+def test_item2_graphs_started_at_once_never_mix(tmp_path):
+    """Same domain: each run completes exactly or is refused; --domain auto: both complete."""
+    scenario = _scenario(10.0)
+    runs = [Supervised(tmp_path / f'r{i}', *ARGS, '--duration-s', '10',
+                       '--record', str(tmp_path / f'bag{i}')) for i in range(2)]
+    try:
+        codes = [r.wait(300) for r in runs]
+    finally:
+        for r in runs:
+            r.close()
+    # Both may refuse (each plant sees the other before step 0): safe, never mixed.
+    assert set(codes) <= {0, EXIT_OTHER_GRAPH}, [r.text() for r in runs]
+    for i, code in enumerate(codes):
+        if code == 0:
+            _assert_exact(tmp_path / f'bag{i}', scenario)
+    auto = [Supervised(tmp_path / f'auto{i}', *ARGS, '--duration-s', '10', '--domain', 'auto',
+                       '--record', str(tmp_path / f'auto_bag{i}')) for i in range(2)]
+    try:
+        codes = [r.wait(300) for r in auto]
+        domains = [r.text().split('ROS_DOMAIN_ID=')[1].split(':')[0] for r in auto]
+    finally:
+        for r in auto:
+            r.close()
+    assert codes == [0, 0], [r.text() for r in auto]
+    assert domains[0] != domains[1]
+    for i in range(2):
+        _assert_exact(tmp_path / f'auto_bag{i}', scenario)
+
+
+# ---- item 3: SIGKILL of the supervisor ---------------------------------------------------------
+@pytest.mark.timeout(400)
+def test_item3_sigkill_of_the_supervisor_takes_every_node_with_it(tmp_path):
+    bag = tmp_path / 'bag'
+    with Supervised(tmp_path / 'a', *ARGS, '--duration-s', '600', '--record', str(bag)) as sup:
+        _wait_stepping(sup)
+        time.sleep(3.0)  # steps get recorded
+        pids = sup.pids()
+        assert set(pids) == {RECORDER.name, 'reference', 'baseline', 'mrac', 'plant'}
+        os.kill(sup.proc.pid, signal.SIGKILL)
+        sup.proc.wait()
+        wait_until(lambda: not any(alive(p) for p in pids.values()), 30,
+                   'every node to end with the supervisor')
+    # The recorder got SIGTERM: it closed the bag itself (metadata.yaml, summary).
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    t, _, _ = bag_columns(bag, '/plant/applied')
+    assert counts['/plant/applied'] == len(t) > 0
+    # Nothing is left to disturb the next run: it is exact.
+    scenario = _scenario(10.0)
+    with Supervised(tmp_path / 'b', *ARGS, '--duration-s', '10',
+                    '--record', str(tmp_path / 'bag2')) as nxt:
+        code = nxt.wait(300)
+        text = nxt.text()
+    assert code == 0, text
+    _assert_exact(tmp_path / 'bag2', scenario)
+
+
+# ---- item 4 (and 2): samples that must not enter the loop --------------------------------------
+def _intruder(node, sent: dict) -> None:
+    """Publish into a running graph what a user or a second graph might (default QoS)."""
+    qos = QoSProfile(depth=10)  # ros2 topic pub's default: reliable, volatile
+    pubs: dict = {}
+
+    def on_state(msg: JointState) -> None:
+        k = stamp_to_ns(msg.header.stamp) // int(DT * S)
+        run_id = msg.header.frame_id
+        if k == 50 and not pubs:  # mid-run (before step 0 the plant would refuse to start)
+            pubs.update({t: node.create_publisher(JointState, t, qos)
+                         for t in ('/plant/state', '/baseline/output', '/mrac/output')})
+        if k in (100, 101):
+            # ros2 topic pub --once /plant/state ... "{header: {stamp: {sec: 100000}},
+            #   name: [alpha, q], position: [.nan, 0.0]}": no run id, future stamp, NaN.
+            bad = JointState(name=list(FIELDS['/plant/state']), position=[math.nan, 0.0])
+            bad.header.stamp.sec = 100000
+            pubs['/plant/state'].publish(bad)
+            # The same with this run's id: the stamp check alone must keep it out.
+            bad.header.frame_id = run_id
+            pubs['/plant/state'].publish(bad)
+            bad.position = [0.3, 0.0]
+            pubs['/plant/state'].publish(bad)
+            sent['states'] = sent.get('states', 0) + 3
+        if k in range(200, 210):
+            # A second graph's controllers: right stamp, another run id.
+            for topic in ('/baseline/output', '/mrac/output'):
+                out = JointState(header=msg.header, name=list(FIELDS[topic]),
+                                 position=[0.5] * len(FIELDS[topic]))
+                out.header.frame_id = 'run-00000000'
+                pubs[topic].publish(out)
+            sent['outputs'] = sent.get('outputs', 0) + 1
+    node.create_subscription(JointState, '/plant/state', on_state, 100)
+
+
+@pytest.mark.timeout(300)
+def test_item4_future_stamps_nan_and_foreign_samples_change_nothing(tmp_path):
+    scenario = _scenario(20.0)
+    bag = tmp_path / 'bag'
+    sent: dict = {}
+    probe = Probe(('/plant/applied',), name='intruder', setup=lambda n: _intruder(n, sent))
+    try:
+        with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '20', '--record', str(bag),
+                        '--set', 'plant.wait_for=intruder') as sup:
+            code = sup.wait(240)
+            text = sup.text()
+        statuses = {name: [s for _, s in probe.statuses if s.name == name]
+                    for name in ('plant', 'baseline', 'mrac')}
+    finally:
+        probe.close()
+    assert code == 0, text
+    assert sent == {'states': 6, 'outputs': 10}
+    _assert_exact(bag, scenario)
+
+    def last(name: str) -> dict:
+        return {v.key: v.value for v in statuses[name][-1].values}
+    for name in ('baseline', 'mrac'):
+        values = last(name)
+        # No run id: foreign; this run's id but 100000 s ahead: out of the window; counted
+        # once each (stale_samples does not count them again), NaN never 'rejected' as a value.
+        assert values['foreign_state'] == '2', values
+        assert values['ahead_samples'] == '4', values
+        assert values['stale_samples'] == '0' and values['rejected_state'] == '0', values
+        assert values['gaps'] == '0' and values['missing_samples'] == '0', values
+        levels = [s.level for s in statuses[name]]
+        assert DiagnosticStatus.WARN in levels, (name, levels)  # dropping samples shows
+    plant = last('plant')
+    assert plant['foreign_u_bl'] == '10' and plant['foreign_u_ad'] == '10', plant
+    assert plant['rejected_u_bl'] == '0', plant
+    assert any(s.level == DiagnosticStatus.WARN and 'foreign' in s.message
+               for s in statuses['plant']), [s.message for s in statuses['plant']]
+
+
+@pytest.mark.timeout(300)
+def test_item4_a_malformed_state_of_the_run_is_rejected_and_the_last_good_one_stands_in(
+        tmp_path):
+    """Play the plant: the baseline counts the NaN state and answers with the last good y."""
+    from cg_bringup.reference import reference_value
+
+    scenario = _scenario(1.0)
+    got: dict[int, float] = {}
+    states = {k: (0.001 * k, 0.0002 * k) for k in range(12)}
+
+    def setup(node):
+        pub = node.create_publisher(JointState, '/plant/state', QoSProfile(depth=10))
+
+        def send(k: int) -> None:
+            msg = JointState(name=list(FIELDS['/plant/state']), position=list(states[k]))
+            msg.header.frame_id = 'run-fake0001'
+            msg.header.stamp.nanosec = k * int(DT * S)
+            if k == 5:
+                msg.position = [math.nan, 0.0]
+            pub.publish(msg)
+
+        def on_bl(msg: JointState) -> None:
+            k = stamp_to_ns(msg.header.stamp) // int(DT * S)
+            got[k] = msg.position[0]
+            if k + 1 in states:
+                send(k + 1)
+        node.create_subscription(JointState, '/baseline/output', on_bl, 100)
+        node.create_timer(0.5, lambda: send(0) if not got else None)
+
+    params = build_params(scenario=scenario)
+    probe = Probe((), name='plant', setup=setup)
+    try:
+        with NodeProcesses(params, tmp_path) as graph:
+            graph.start('reference')
+            graph.start('baseline')
+            wait_until(lambda: len(got) == len(states), 120, 'the baseline to answer 12 states')
+            wait_until(lambda: any(s.name == 'baseline' and s.values
+                                   and dict((v.key, v.value) for v in s.values)['steps'] == '12'
+                                   for _, s in probe.statuses), 30, 'its status')
+        status = [s for _, s in probe.statuses if s.name == 'baseline'][-1]
+    finally:
+        probe.close()
+    values = {v.key: v.value for v in status.values}
+    assert values['rejected_state'] == '1', values
+    controller = scenario.baseline.make_controller()
+    for k in range(12):
+        y = np.array(states[4 if k == 5 else k])
+        r = reference_value(scenario.reference, k * int(DT * S))
+        assert got[k] == controller.step(y, r, DT).u_bl, k
+
+
+# ---- item 5: restarting only the plant ---------------------------------------------------------
+@pytest.mark.timeout(400)
+def test_item5_restarting_only_the_plant_starts_the_controllers_over(tmp_path):
+    scenario = _scenario(8.0)
+    params = build_params(scenario=scenario, sets=[f'plant.wait_for={PROBE_NAME}'])
+    sim = simulate(scenario).alpha
+    probe = Probe(('/plant/applied',))
+    try:
+        with NodeProcesses(params, tmp_path) as graph:
+            graph.start_all(skip=('plant',))
+            for run in range(2):
+                graph.start('plant')
+                graph.procs['plant'].wait(timeout=240)
+                assert graph.procs['plant'].returncode == 0, graph.log('plant')
+                alpha = _by_run(probe)[run]
+                assert len(alpha) == scenario.n_steps, (run, len(alpha))
+                assert np.max(np.abs(alpha - sim)) == 0.0, run
+            logs = {n: graph.log(n) for n in ('baseline', 'mrac', 'reference')}
+    finally:
+        probe.close()
+    for name in ('baseline', 'mrac'):
+        assert 'new plant run' in logs[name], logs[name]
+
+
+def _by_run(probe: Probe) -> list[np.ndarray]:
+    """alpha_true of /plant/applied split by run, in arrival order (stamps restart at 0)."""
+    samples = probe._decode('/plant/applied')
+    idx = FIELDS['/plant/applied'].index('alpha_true')
+    runs: list[list[float]] = []
+    for t_ns, values in samples:
+        if t_ns == 0:
+            runs.append([])
+        runs[-1].append(values[idx])
+    return [np.array(r) for r in runs]
