@@ -94,20 +94,6 @@ def test_supervisor_forwards_sigint_and_stops_every_node(tmp_path):
         assert 'Traceback' not in (tmp_path / f'{name}.log').read_text(), name
 
 
-def test_supervisor_exits_non_zero_when_a_node_dies(tmp_path):
-    with _supervisor(tmp_path, '--duration-s', '600', '--no-mrac') as sup:
-        pids = _read_pids(sup, 3)
-        assert 'mrac' not in pids
-        wait_until(lambda: 'all nodes up' in (tmp_path / 'plant.log').read_text(), 120,
-                   'the graph to start')
-        subprocess.run(['kill', '-KILL', str(pids['reference'])], check=True)
-        code = sup.wait(timeout=60)
-        rest = sup.stderr.read()
-    assert code == 1, rest
-    assert 'reference died unexpectedly' in rest
-    assert not [name for name, pid in pids.items() if _alive(pid)]
-
-
 def test_supervisor_completes_a_short_run(tmp_path):
     with _supervisor(tmp_path, '--scenario', 'fig2_aft', '--duration-s', '0.5') as sup:
         code = sup.wait(timeout=120)

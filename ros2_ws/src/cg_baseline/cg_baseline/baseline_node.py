@@ -49,7 +49,7 @@ class BaselineNode(ControllerNode):
         self._pub.publish(self._out.fill(t_ns, (out.u_bl, out.y_ref, out.integral)))
 
     def on_new_run(self) -> None:
-        """A new plant run: the integrator and the nominal model start from zero again."""
+        """Start the integrator and the nominal model from zero again: a new plant run."""
         self.controller = self.params.settings.make_controller()
 
     def _on_change(self, settings: BaselineSettings, changed: frozenset) -> None:

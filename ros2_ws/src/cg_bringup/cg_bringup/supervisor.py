@@ -383,7 +383,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--timeout-s', type=_positive, help='wall-time limit of the run (s)')
     p.add_argument('--domain', type=_domain_arg, metavar='auto|N',
                    help='ROS_DOMAIN_ID of the run: N, or auto = one no other cg-mrac run on '
-                   'this machine holds (default: the environment\'s ROS_DOMAIN_ID)')
+                   "this machine holds (default: the environment's ROS_DOMAIN_ID)")
     return p
 
 

@@ -64,7 +64,7 @@ class MracNode(ControllerNode):
             cfg.epsilon, float(cfg.adaptation_enabled))))
 
     def on_new_run(self) -> None:
-        """A new plant run: the law starts from its initial state (zero gains, z_m = 0)."""
+        """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
         self.law = make_law(self.node_params.settings.law, self.law.settings)
 
     def _on_change(self, settings: MracSettings, changed: frozenset) -> None:

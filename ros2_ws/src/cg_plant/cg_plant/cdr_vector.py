@@ -16,7 +16,8 @@
 The graph's named-vector JointState as CDR bytes: encode and decode without rclpy.
 
 Every per-step sample of the graph is a sensor_msgs/JointState whose frame_id is the run id of its
-graph (``run_source``), ``name`` = the topic's fields, ``position`` = the values and empty velocity/effort (``ros_messages``).
+graph (``run_source``), ``name`` = the topic's fields, ``position`` = the values and empty
+velocity/effort (``ros_messages``).
 Publishing such a message as a Python object costs rclpy a conversion to C and a serialisation,
 and receiving one a deserialisation and a conversion to Python (Header, Time, a list of str and
 three arrays): most of a node's CPU per step (docs/benchmarks.md). rclpy also publishes ``bytes``

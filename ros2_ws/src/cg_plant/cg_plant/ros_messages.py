@@ -68,7 +68,7 @@ class VectorWriter:
 
     @property
     def frame_id(self) -> str:
-        """Return the header.frame_id (run id) of the samples written."""
+        """Return the run id the samples carry in header.frame_id."""
         return self._codec.frame_id
 
     def set_frame_id(self, frame_id: str) -> None:
