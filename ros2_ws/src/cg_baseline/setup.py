@@ -38,7 +38,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'baseline_node = cg_baseline.baseline_node:main',
+            'baseline_node = cg_plant.entry:baseline_node',
         ],
     },
 )

@@ -38,14 +38,14 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'reference_node = cg_bringup.reference_node:main',
-            'supervisor = cg_bringup.supervisor:main',
-            'recorder = cg_bringup.recorder_node:main',
-            'replay = cg_bringup.replay_node:main',
-            'analyse = cg_bringup.analyse:main',
-            'study = cg_bringup.study:main',
-            'demo = cg_bringup.demo:main',
-            'paper_repro = cg_bringup.paper_repro:main',
+            'reference_node = cg_plant.entry:reference_node',
+            'supervisor = cg_plant.entry:supervisor',
+            'recorder = cg_plant.entry:recorder',
+            'replay = cg_plant.entry:replay',
+            'analyse = cg_plant.entry:analyse',
+            'study = cg_plant.entry:study',
+            'demo = cg_plant.entry:demo',
+            'paper_repro = cg_plant.entry:paper_repro',
         ],
     },
 )

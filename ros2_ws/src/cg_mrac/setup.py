@@ -38,7 +38,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'mrac_node = cg_mrac.mrac_node:main',
+            'mrac_node = cg_plant.entry:mrac_node',
         ],
     },
 )

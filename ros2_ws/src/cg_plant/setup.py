@@ -38,7 +38,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'plant_node = cg_plant.plant_node:main',
+            'plant_node = cg_plant.entry:plant_node',
         ],
     },
 )

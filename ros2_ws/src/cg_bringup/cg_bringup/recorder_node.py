@@ -45,6 +45,7 @@ import time
 
 from cg_bringup.bag_writer import BagWriter, OfferedQos
 from cg_bringup.msg_definition import stamp_from_cdr
+from cg_plant.entry import stop_signal
 from cg_plant.interfaces import FIELDS, QOS, TOPICS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
@@ -369,7 +370,7 @@ def main(args=None) -> int:
     executor.add_node(node)
     served = 0.0
     try:
-        while not stop['flag'] and rclpy.ok():
+        while not stop['flag'] and stop_signal() is None and rclpy.ok():
             if node.poll() == 0:
                 # Idle: serve the timers now and then (a SingleThreadedExecutor spin_once
                 # rebuilds its wait set: costly at every idle poll), then let messages gather

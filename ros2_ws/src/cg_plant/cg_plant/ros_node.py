@@ -16,19 +16,19 @@
 What every node of the graph shares: QoS profiles, the Jazzy main() shape, a start-up guard.
 
 ``run(make_node)`` creates the node, spins it until it finishes (``node.exit_code`` set) or
-SIGINT/SIGTERM arrives, and shuts down without a traceback: the signals set a flag checked
-between callbacks, so no callback is cut off half-way and the context stays valid until the
-node has logged its summary and been destroyed. A node whose parameters are bad exits with
-code 2 and a one-line
-error naming the parameter.
+SIGINT/SIGTERM arrives, and shuts down without a traceback: the signals set a flag
+(``cg_plant.entry``) checked between callbacks, so no callback is cut off half-way and the
+context stays valid until the node has logged its summary and been destroyed. Any number of
+signals at any time end the node with exit code 0. A node whose parameters are bad exits with
+code 2 and a one-line error naming the parameter.
 """
 from __future__ import annotations
 
 import os
-import signal
 import sys
 from typing import Callable
 
+from cg_plant.entry import catch_stop_signals, stop_signal
 from cg_plant.errors import ParameterError
 from cg_plant.interfaces import QOS
 import rclpy
@@ -87,38 +87,37 @@ def make_executor() -> Executor:
     return SingleThreadedExecutor()
 
 
-class _StopFlag:
-    """Set by SIGINT/SIGTERM; the spin loop checks it between callbacks."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __call__(self, signum: int, _frame: object) -> None:
-        self.signum = signum
-
-
 def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """
     Create the node with ``make_node``, spin it, shut down cleanly; return the exit code.
 
-    SIGINT and SIGTERM set a flag that ends the spin loop (within SPIN_TIMEOUT_S); the node then
-    logs its summary (``on_shutdown``) while the context is still valid, and is destroyed.
+    SIGINT and SIGTERM only set a flag (``cg_plant.entry``; the console scripts set it up before
+    the node's imports, ``run`` does if nobody did). It is checked before the node is created and
+    between spins (every SPIN_TIMEOUT_S at the latest); then the node logs its summary
+    (``on_shutdown``) while the context is still valid, the executor and the node are destroyed
+    and rclpy is shut down. The handler is never put back: a signal during the teardown, where
+    C++ calls back into Python, has nothing to raise. Exit code 0 when a signal ended the node,
+    ``node.exit_code`` when the node ended itself, EXIT_BAD_PARAMETERS for bad parameters.
     """
-    stop = _StopFlag()
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    catch_stop_signals()
+    if stop_signal() is not None:
+        return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    executor = None
     code = 0
     try:
-        node = make_node()
-        executor = make_executor()
-        executor.add_node(node)
-        while stop.signum is None and getattr(node, 'exit_code', None) is None:
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-        code = getattr(node, 'exit_code', None) or 0
-        drain = getattr(node, 'drain', None)
-        if drain is not None and stop.signum is None:
-            drain()
+        if stop_signal() is None:
+            node = make_node()
+        if node is not None and stop_signal() is None:
+            executor = make_executor()
+            executor.add_node(node)
+            while stop_signal() is None and getattr(node, 'exit_code', None) is None:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            code = getattr(node, 'exit_code', None) or 0
+            drain = getattr(node, 'drain', None)
+            if drain is not None and stop_signal() is None:
+                drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, InvalidParameterTypeException, InvalidParameterValueException,
@@ -130,8 +129,9 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
             shutdown_hook = getattr(node, 'on_shutdown', None)
             if shutdown_hook is not None:
                 shutdown_hook()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
     return code
