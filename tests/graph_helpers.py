@@ -23,8 +23,8 @@ from cg_bringup.graph import find_executable, graph_nodes, node_command, NODES, 
 from cg_bringup.reference import reference_value
 from cg_bringup.scenario import Scenario
 from cg_mrac.laws import make_law
-from cg_plant.interfaces import FIELDS
-from diagnostic_msgs.msg import DiagnosticArray
+from cg_plant.interfaces import FIELDS, MATCHED_KEY
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.srv import SetParameters
 import rclpy
@@ -229,6 +229,10 @@ class Probe:
             JointState, topic, self._raw[topic].append, _qos(), raw=True)
             for topic in topics}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 1000)
+        # The start handshake (cg_plant.interfaces.MATCHED_KEY): the plant waits until this
+        # probe's subscriptions have matched their publishers, so no first sample is missed.
+        self._status = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.node.create_timer(0.2, self._report_matched)
         self._executor = EventsExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._stop = False
@@ -247,6 +251,12 @@ class Probe:
             done.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
                          tuple(msg.position)))
         return done
+
+    def _report_matched(self) -> None:
+        status = DiagnosticStatus(name=self.node.get_name(), message='probe', values=[
+            KeyValue(key=MATCHED_KEY + t, value=str(sub.get_publisher_count()))
+            for t, sub in self._subs.items()])
+        self._status.publish(DiagnosticArray(status=[status]))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         with self._lock:

@@ -78,6 +78,10 @@ def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
     assert 'mrac died (exit code -9' in text and 'respawning in 1 s (1 of 3)' in text
     assert sup.pids()['mrac'] != first
     t, cols, _ = bag_columns(bag, '/plant/applied')
+    # Item 12: the real-time clock starts once u_bl_0 is in, so step 0 applies the baseline's
+    # answer to y_0, not a stand-in 0.
+    _, bl, _ = bag_columns(bag, '/baseline/output')
+    assert cols['u_bl'][0] == bl['u_bl'][0] != 0.0
     ok, u_ad = cols['mrac_ok'], cols['u_ad']
     off = np.flatnonzero(ok == 0.0)
     # One fallback stretch: u_ad exactly 0 in it (the plant does not hold the dead MRAC's last
@@ -381,3 +385,94 @@ def _by_run(probe: Probe) -> list[np.ndarray]:
             runs.append([])
         runs[-1].append(values[idx])
     return [np.array(r) for r in runs]
+
+
+# ---- item 9: outside publishers and tools ------------------------------------------------------
+@pytest.mark.timeout(300)
+def test_item9_a_users_node_with_default_qos_drives_the_loop_without_the_reference_node(
+        tmp_path):
+    """--no-reference: r is whatever a user's node last published (default QoS), held."""
+    bag = tmp_path / 'bag'
+    commands = [0.02, 0.05]
+
+    def setup(node):
+        pub = node.create_publisher(JointState, '/reference', 10)  # default QoS, as a user's
+        start = time.monotonic()
+
+        def tick() -> None:
+            r = commands[0] if time.monotonic() - start < 4.0 else commands[1]
+            pub.publish(JointState(name=['r'], position=[r]))  # no stamp, no run id
+        node.create_timer(0.05, tick)
+
+    probe = Probe((), name='stick', setup=setup)
+    try:
+        with Supervised(tmp_path / 'log', *ARGS, '--mode', 'realtime', '--duration-s', '10',
+                        '--no-reference', '--record', str(bag)) as sup:
+            code = sup.wait(180)
+            text = sup.text()
+    finally:
+        probe.close()
+    assert code == 0, text
+    assert 'started reference' not in text
+    _, cols, _ = bag_columns(bag, '/baseline/output')
+    t, applied, _ = bag_columns(bag, '/plant/applied')
+    alpha = applied['alpha_true']
+    # The loop followed the user's commands: alpha settles near each of them in turn.
+    assert set(np.unique(np.round(cols['y_ref'][-10:], 3))) <= {0.05}
+    assert abs(alpha[-1] - commands[1]) < 0.01, alpha[-1]
+    assert np.min(np.abs(alpha - commands[0])) < 0.002
+
+
+@pytest.mark.timeout(300)
+def test_item9_a_late_subscriber_gets_the_next_sample_not_an_old_one(tmp_path):
+    """ros2 topic echo --once /mrac/output (it requests what the publisher offers): fresh."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    probe = Probe(('/plant/state',))
+    late = None
+    try:
+        with Supervised(tmp_path / 'log', *ARGS, '--mode', 'realtime', '--duration-s', '20',
+                        '--set', f'plant.wait_for={PROBE_NAME}') as sup:
+            wait_until(lambda: probe.last_stamp('/plant/state') >= 5 * S, 120, 't = 5 s')
+            offered = [i.qos_profile for i in
+                       probe.node.get_publishers_info_by_topic('/mrac/output')]
+            now = probe.last_stamp('/plant/state')
+            late = Probe(('/mrac/output',), name='late')
+            wait_until(lambda: late.last_stamp('/mrac/output') >= 0, 30, 'a late sample')
+            first = late._decode('/mrac/output')[0][0]
+            sup.wait(120)
+    finally:
+        probe.close()
+        if late is not None:
+            late.close()
+    assert [(q.reliability, q.durability) for q in offered] == [
+        (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)]
+    assert first >= now, (first, now)  # the next sample, not a replay of the history
+
+
+@pytest.mark.timeout(300)
+def test_item9_a_recorder_started_by_hand_loses_nothing(tmp_path):
+    """ros2 run cg_bringup recorder -p output_dir:=..., then the graph: the plant waits for it."""
+    from recording_fixtures import start_recorder, stop
+
+    scenario = _scenario(5.0)
+    bag = tmp_path / 'bag'
+    rec = start_recorder(bag)
+    try:
+        time.sleep(2.0)  # started by hand, a little before the graph
+        assert rec.poll() is None
+        with NodeProcesses(build_params(scenario=scenario), tmp_path / 'graph') as graph:
+            graph.start_all()
+            graph.procs['plant'].wait(timeout=240)
+            plant_log = graph.log('plant')
+        log = stop(rec, signal.SIGINT)
+        (tmp_path / 'recorder.log').write_text(log)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert graph.procs['plant'].returncode == 0, plant_log
+    assert 'recorder on the graph: waiting for it' in plant_log, plant_log
+    _assert_exact(bag, scenario)
+    for topic in ('/plant/state', '/baseline/output', '/mrac/output', '/reference'):
+        t, _, _ = bag_columns(bag, topic)
+        assert t[0] == 0 and len(np.unique(t)) >= scenario.n_steps, (topic, t[:3], log)

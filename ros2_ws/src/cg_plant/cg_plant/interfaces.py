@@ -21,7 +21,7 @@ time of the sample. This lives in cg_plant because every other package depends o
 """
 from __future__ import annotations
 
-__all__ = ['FIELDS', 'NODE_NAMES', 'QOS', 'TOPICS']
+__all__ = ['FIELDS', 'MATCHED_KEY', 'NODE_NAMES', 'QOS', 'TOPICS']
 
 #: Topic name -> (message type, purpose).
 TOPICS: dict[str, tuple[str, str]] = {
@@ -67,6 +67,13 @@ QOS: dict[str, tuple[str, str, int]] = {
     '/clock': ('reliable', 'volatile', 1000),
     '/diagnostics': ('reliable', 'volatile', 100),
 }
+
+#: Start handshake of volatile topics: a node the plant waits for (``wait_for``, a recorder)
+#: may publish a DiagnosticStatus named after itself with a key ``MATCHED_KEY + topic`` per
+#: topic it subscribes, valued the number of publishers its subscription has matched. A late
+#: match would lose the first samples of a volatile topic; the plant starts only when every
+#: listed per-step topic of the run shows >= 1 (the recorder always reports it).
+MATCHED_KEY = 'matched:'
 
 #: Default node names (``ros2 param set /mrac ...``).
 NODE_NAMES = {'plant': 'plant', 'baseline': 'baseline', 'mrac': 'mrac', 'reference': 'reference',

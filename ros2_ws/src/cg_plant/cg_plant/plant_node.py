@@ -42,7 +42,7 @@ import time
 
 from cg_plant.cdr_vector import encode_time_message
 from cg_plant.exit_codes import EXIT_BASELINE_LOST, EXIT_GRAPH_INCOMPLETE, EXIT_OTHER_GRAPH
-from cg_plant.interfaces import NODE_NAMES
+from cg_plant.interfaces import FIELDS, MATCHED_KEY, NODE_NAMES
 from cg_plant.node_settings import PlantNodeSettings, RunIdSettings
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
@@ -171,6 +171,10 @@ class PlantNode(Node):
         if run_cfg.mrac_enabled:
             self.create_subscription(JointState, '/mrac/output', self._on_mrac,
                                      subscriber_qos('/mrac/output'), raw=True)
+        # Before step 0: who of the nodes waited for has matched which publishers (handshake).
+        self._matched: dict[str, dict[str, str]] = {}
+        self._status_sub = self.create_subscription(DiagnosticArray, '/diagnostics',
+                                                    self._on_status, 100)
         self._watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watch)
         self.create_timer(run_cfg.diagnostics_period_s, self.publish_status)
         self.get_logger().info(
@@ -231,11 +235,43 @@ class PlantNode(Node):
         missing = (self._expected_nodes() - extra - on_state) | (extra - on_state - on_applied)
         if not missing and self._pub_state.get_subscription_count() < len(on_state):
             missing = {'(matching /plant/state)'}
+        if not missing:
+            missing = self._unmatched(extra)
         return missing
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            matched = {v.key[len(MATCHED_KEY):]: v.value for v in status.values
+                       if v.key.startswith(MATCHED_KEY)}
+            if matched:
+                self._matched[status.name] = matched
+
+    def _run_topics(self) -> set[str]:
+        """Return the per-step topics this run publishes (the handshake checks them)."""
+        skip = set()
+        if self._mrac == 'disabled':
+            skip.add('/mrac/output')
+        if not self.run_params.settings.reference_enabled:
+            skip.add('/reference')
+        return (set(FIELDS) | {'/clock'}) - skip
+
+    def _unmatched(self, waited: set[str]) -> set[str]:
+        """Return '<node> <topic>' for each topic a waited-for node has not matched yet."""
+        out = set()
+        for node in waited:
+            matched = self._matched.get(node)
+            if matched is None:
+                if node == NODE_NAMES['recorder']:  # it always reports: wait for it
+                    out.add(f'{node} (its matched-publishers status)')
+                continue
+            out |= {f'{node} {topic}' for topic in self._run_topics() & set(matched)
+                    if not matched[topic].isdigit() or int(matched[topic]) < 1}
+        return out
 
     def _start(self) -> None:
         self._started = True
         self._run_wall0 = time.monotonic()
+        self.destroy_subscription(self._status_sub)  # the handshake is over
         self.get_logger().info('all nodes up: step 0')
         self._publish_state()
 
@@ -381,7 +417,7 @@ class PlantNode(Node):
                 self._start()
             elif now - self._created_wall > cfg.start_timeout_s:
                 self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after '
-                             f'{cfg.start_timeout_s} s: no {sorted(missing)} on /plant/state')
+                             f'{cfg.start_timeout_s} s: still waiting for {sorted(missing)}')
             return
         if not self._inputs_in():
             self._resend(now)
