@@ -33,6 +33,7 @@ import dataclasses
 from dataclasses import dataclass
 import os
 from pathlib import Path
+import re
 import shutil
 from typing import Any, Iterable, Mapping
 
@@ -47,6 +48,7 @@ from cg_plant.node_settings import (MODES, PlantNodeSettings, SampleTimeSettings
                                     StateInputSettings)
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.settings import setting_specs
+from cg_plant.validation import float_from_text
 import yaml
 
 __all__ = ['NODES', 'NODE_PARAMETERS', 'PARAMS_FILE_NAME', 'RECORDER', 'NodeSpec',
@@ -128,34 +130,132 @@ def default_params() -> dict[str, dict[str, dict[str, Any]]]:
 
 
 def _coerce(node: str, key: str, value: Any) -> Any:
-    """``value`` in the declared type of ``node``'s parameter ``key`` (ints for doubles, ...)."""
+    """
+    ``value`` in the declared type of ``node``'s parameter ``key`` (ints for doubles, ...).
+
+    For a floating-point parameter, text that rcl's parser reads as a double (``1e3``, ``nan``,
+    ``-inf``, ``.inf``; YAML keeps them as strings) becomes that float, so that NaN and inf are
+    refused as not finite; every other value is passed on for the settings to check.
+    """
     defaults = _field_defaults(node)
     if key not in defaults:
         raise ParameterError(f'{node} has no parameter {key!r}; expected one of '
                              f'{sorted(defaults)}')
     default = defaults[key]
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+    if isinstance(default, float):
+        return _as_float(value)
     if isinstance(default, tuple) and isinstance(value, (list, tuple)):
-        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-                for v in value]
+        return [_as_float(v) for v in value]
     return value
 
 
+def _as_float(value: Any) -> Any:
+    """``value`` as a float if it is an integer or text spelling a number; otherwise unchanged."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    number = float_from_text(value)
+    return value if number is None else number
+
+
+def _yaml_problem(err: yaml.YAMLError) -> str:
+    """One line for a YAML error: ``line L, column C: problem`` (1-based, as editors count)."""
+    def at(mark: Any) -> str:
+        return f'line {mark.line + 1}, column {mark.column + 1}'
+
+    mark, context = getattr(err, 'problem_mark', None), getattr(err, 'context', None)
+    problem = getattr(err, 'problem', None) or context or str(err)
+    text = ' '.join(str(problem).split())
+    if mark is None:
+        return text
+    line = f'{at(mark)}: {text}'
+    context_mark = getattr(err, 'context_mark', None)
+    if context and problem != context and context_mark is not None:
+        line += f' ({context} at {at(context_mark)})'
+    return line
+
+
+def _read_yaml(path: Path) -> Any:
+    """Parse the YAML file ``path``; every failure is a ParameterError naming the file."""
+    try:
+        with open(path, encoding='utf-8') as handle:
+            return yaml.safe_load(handle)
+    except FileNotFoundError:
+        raise ParameterError(f'{path}: no such parameter file') from None
+    except IsADirectoryError:
+        raise ParameterError(f'{path}: is a directory, not a parameter file') from None
+    except UnicodeDecodeError as err:
+        raise ParameterError(f'{path}: not a UTF-8 text file (byte {err.start})') from None
+    except OSError as err:
+        raise ParameterError(f'{path}: cannot read: {err.strerror or err}') from None
+    except yaml.YAMLError as err:
+        raise ParameterError(f'{path}: not valid YAML: {_yaml_problem(err)}') from None
+
+
+def _section_nodes(path: Path, key: Any) -> list[str]:
+    """
+    Return the graph's nodes that parameter file section ``key`` applies to (as rcl matches).
+
+    ``mrac`` and ``/mrac`` name one node; ``/*`` matches one name level and ``/**`` any number
+    (``/**`` every node, ``/**/mrac`` the MRAC in any namespace), as rclpy 7.1.6 does.
+    """
+    name = str(key)
+    name = name if name.startswith('/') else '/' + name
+    if '*' not in name:
+        nodes = [n for n in NODE_PARAMETERS if '/' + n == name]
+    else:
+        regex = re.escape(name).replace(re.escape('/**'), r'(/\w+)*').replace(
+            re.escape('/*'), r'(/\w+)')
+        nodes = [n for n in NODE_PARAMETERS if re.fullmatch(regex, '/' + n)]
+    if not nodes:
+        what = 'matches no node' if '*' in name else 'is not a node'
+        raise ParameterError(f'{path}: section {key!r} {what} of the graph; expected some of '
+                             f"{sorted(NODE_PARAMETERS)} or a wildcard such as '/**'")
+    return nodes
+
+
 def load_params(path: str | os.PathLike) -> dict[str, dict[str, dict[str, Any]]]:
-    """Read a ROS parameter file (``node: {ros__parameters: {...}}``); unknown names raise."""
-    with open(path, encoding='utf-8') as handle:
-        data = yaml.safe_load(handle) or {}
+    """
+    Read a ROS parameter file (``node: {ros__parameters: {...}}``) as every node's parameters.
+
+    Sections are matched to the nodes as rcl does: a node name with or without the leading
+    ``/``, or a wildcard (``/**``: every node). A node takes a wildcard section's values for the
+    parameters it declares (as a ROS node ignores undeclared overrides); a value no matching node
+    declares is refused, and so is an unknown name in a node's own section. Where sections
+    overlap, the later one in the file wins, as in rclpy 7.1.6 and rclcpp. Every problem (no
+    file, a directory, bad YAML, the wrong layout, unknown names) raises ParameterError naming
+    the file.
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise ParameterError(f'{path}: expected a mapping of node names to '
+                             f'{{{_PARAMS_KEY}: {{...}}}}; found a {type(data).__name__}')
     out: dict[str, dict[str, dict[str, Any]]] = {}
-    for node, section in data.items():
-        node_name = str(node).lstrip('/')
-        if node_name not in NODE_PARAMETERS:
-            raise ParameterError(f'{path}: unknown node {node!r}; expected some of '
-                                 f'{sorted(NODE_PARAMETERS)}')
-        if not isinstance(section, Mapping) or _PARAMS_KEY not in section:
-            raise ParameterError(f'{path}: node {node!r} needs a {_PARAMS_KEY!r} mapping')
-        out[node_name] = {_PARAMS_KEY: {k: _coerce(node_name, k, v)
-                                        for k, v in (section[_PARAMS_KEY] or {}).items()}}
+    for key, section in data.items():
+        nodes = _section_nodes(path, key)
+        if not isinstance(section, Mapping) or set(section) != {_PARAMS_KEY}:
+            found = sorted(map(str, section)) if isinstance(section, Mapping) else section
+            raise ParameterError(f'{path}: section {key!r} needs exactly a {_PARAMS_KEY!r} '
+                                 f'mapping; found {found!r}')
+        values = section[_PARAMS_KEY] or {}
+        if not isinstance(values, Mapping):
+            raise ParameterError(f'{path}: {key!r}: {_PARAMS_KEY} must be a mapping of names '
+                                 f'to values; found {values!r}')
+        for name, value in values.items():
+            takers = [n for n in nodes if name in _field_defaults(n)]
+            if len(nodes) == 1 and '*' not in str(key):
+                takers = nodes  # a node's own section: an unknown name is an error (_coerce)
+            elif not takers:
+                raise ParameterError(f'{path}: section {key!r}: no node it matches ({nodes}) '
+                                     f'declares a parameter {name!r}')
+            for node in takers:
+                try:
+                    coerced = _coerce(node, str(name), value)
+                except ParameterError as err:
+                    raise ParameterError(f'{path}: {err}') from None
+                out.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY][str(name)] = coerced
     return out
 
 
@@ -175,7 +275,12 @@ def _parse_set(item: str) -> tuple[str, str, Any]:
     if node not in NODE_PARAMETERS:
         raise ParameterError(f'--set {item!r}: unknown node {node!r}; expected one of '
                              f'{sorted(NODE_PARAMETERS)}')
-    return node, name, _coerce(node, name, yaml.safe_load(text))
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ParameterError(f'--set {item!r}: the value is not valid YAML '
+                             f'({_yaml_problem(err)})') from None
+    return node, name, _coerce(node, name, value)
 
 
 def build_params(*, params_file: str | os.PathLike | None = None,

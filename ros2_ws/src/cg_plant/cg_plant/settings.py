@@ -26,6 +26,7 @@ import math
 from typing import Any
 
 from cg_plant.errors import ParameterError
+from cg_plant.validation import range_text
 
 __all__ = ['SettingSpec', 'setting', 'setting_specs', 'validate_settings', 'with_changes']
 
@@ -63,6 +64,12 @@ def setting_specs(cls_or_obj: Any) -> dict[str, tuple[dataclasses.Field, Setting
             if 'spec' in f.metadata}
 
 
+def _range(spec: SettingSpec) -> str:
+    """Return `` (allowed: <range>)`` for a numeric spec, or an empty string if unbounded."""
+    span = range_text(spec.lo, spec.hi, lo_open=spec.lo_open)
+    return f' (allowed: {span})' if span else ''
+
+
 def _check_value(name: str, value: Any, default: Any, spec: SettingSpec) -> Any:
     if isinstance(default, bool):
         if not isinstance(value, bool):
@@ -74,13 +81,14 @@ def _check_value(name: str, value: Any, default: Any, spec: SettingSpec) -> Any:
         if spec.choices is not None and value not in spec.choices:
             raise ParameterError(f'{name} must be one of {list(spec.choices)}; found {value!r}')
         return value
+    where = _range(spec)
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f'{name} must be an integer; found {value!r}')
+            raise ParameterError(f'{name} must be an integer; found {value!r}{where}')
         items = [value]
     elif isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f'{name} must be a real number; found {value!r}')
+            raise ParameterError(f'{name} must be a real number; found {value!r}{where}')
         value = float(value)
         items = [value]
     elif isinstance(default, tuple):
@@ -90,19 +98,20 @@ def _check_value(name: str, value: Any, default: Any, spec: SettingSpec) -> Any:
             what = f'{len(default)} numbers' if spec.fixed_length else 'numbers'
             raise ParameterError(f'{name} must be a list of {what}; found {value!r}')
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
-            raise ParameterError(f'{name} must hold real numbers; found {value!r}')
+            raise ParameterError(f'{name} must hold real numbers; found {value!r}{where}')
         value = tuple(float(v) for v in value)
         items = list(value)
     else:
         return value
+    both = where if spec.lo is not None and spec.hi is not None else ''
     for v in items:
         if not math.isfinite(v):
-            raise ParameterError(f'{name} must be finite; found {value!r}')
+            raise ParameterError(f'{name} must be finite; found {value!r}{where}')
         if spec.lo is not None and (v < spec.lo or (spec.lo_open and v == spec.lo)):
             op = '>' if spec.lo_open else '>='
-            raise ParameterError(f'{name} must be {op} {spec.lo}; found {value!r}')
+            raise ParameterError(f'{name} must be {op} {spec.lo}; found {value!r}{both}')
         if spec.hi is not None and v > spec.hi:
-            raise ParameterError(f'{name} must be <= {spec.hi}; found {value!r}')
+            raise ParameterError(f'{name} must be <= {spec.hi}; found {value!r}{both}')
     return value
 
 
