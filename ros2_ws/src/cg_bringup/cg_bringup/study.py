@@ -25,6 +25,9 @@ Every run goes through the batched kernel (cg_bringup.study_kernel, the nodes' m
 to <out>/results.parquet (and results.csv with --csv), maps to <out>/maps/*.png. Rerunning the
 same command with the same --out resumes: finished batches are kept in <out>/parts/.
 Local processes by default (--jobs), or a Dask cluster with --scheduler tcp://host:8786.
+
+Exit codes: 0 done (headline: target met), 1 headline target not met / no saved results (maps),
+2 bad arguments or an unreachable scheduler (one line on stderr, before any case runs).
 """
 from __future__ import annotations
 
@@ -35,11 +38,17 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-from cg_bringup.study_cases import Case, CG_MOTIONS, grid_cases, sample_cases
+from cg_bringup.study_cases import (Case, CG_MOTIONS, grid_cases, sample_cases,
+                                    STUDY_DT_S)
 from cg_bringup.study_maps import write_maps
 from cg_bringup.study_metrics import STATUSES, Thresholds
-from cg_bringup.study_runner import read_results, run_study, write_table
+from cg_bringup.study_runner import (read_results, run_study, SCHEDULER_TIMEOUT_S,
+                                     SchedulerUnreachable, write_table)
 from cg_mrac.laws import LAWS
+from cg_mrac.settings import MracSettings
+from cg_plant.errors import ParameterError
+from cg_plant.settings import with_changes
+from cg_plant.validation import check_scalar, float_from_text
 import numpy as np
 
 __all__ = ['HEADLINE_AMPLITUDES', 'headline_cases', 'headline_verdict', 'main', 'summary']
@@ -49,16 +58,79 @@ HEADLINE_AMPLITUDES = tuple(float(a) for a in np.round(np.geomspace(0.002, 0.2, 
 
 
 def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    """Return ``NAME=VALUE`` items as MRAC settings (JSON values; else text or the float spelt)."""
     out: dict[str, Any] = {}
     for item in items or ():
         if '=' not in item:
-            raise SystemExit(f'study: --set expects NAME=VALUE; found {item!r}')
+            raise ParameterError(f'--set expects NAME=VALUE; found {item!r}')
         key, text = item.split('=', 1)
         try:
             out[key] = json.loads(text)
         except json.JSONDecodeError:
-            out[key] = text
+            number = float_from_text(text)
+            out[key] = text if number is None else number
+    try:
+        with_changes(MracSettings(), **out)
+    except (ParameterError, ValueError) as err:
+        raise ParameterError(f'--set: {err}') from None
     return out
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (``study grid: error: ...``), exit 2."""
+
+    def error(self, message: str) -> None:
+        """Print ``message`` as one line and exit 2 (argparse prints the whole usage first)."""
+        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
+def _count(name: str, value: int, lo: int) -> None:
+    if value < lo:
+        raise ParameterError(f'{name} must be an integer >= {lo}; found {value}')
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    """Refuse every out-of-range option before any case is built (ParameterError, one line)."""
+    if args.out.exists() and not args.out.is_dir():
+        raise ParameterError(f'--out {args.out} exists and is not a directory')
+    if args.cmd == 'maps':
+        return
+    if args.jobs is not None:
+        _count('--jobs', args.jobs, 1)
+    _count('--batch-size', args.batch_size, 1)
+    _count('--seed', args.seed, 0)
+    check_scalar('--bound-rel', args.bound_rel, lo=0.0, lo_open=True)
+    check_scalar('--drift-tol', args.drift_tol, lo=0.0)
+    check_scalar('--scheduler-timeout-s', args.scheduler_timeout_s, lo=0.0, lo_open=True)
+    if args.cmd == 'headline':
+        check_scalar('--gamma', args.gamma, lo=0.0)
+        check_scalar('--epsilon', args.epsilon, lo=0.0)
+        check_scalar('--long', args.long, lo=STUDY_DT_S)
+        return
+    for level in args.noise:
+        check_scalar('--noise', level, lo=0.0)
+    if round(check_scalar('--duration', args.duration, lo=0.0, lo_open=True) / STUDY_DT_S) < 1:
+        raise ParameterError(f'--duration must be at least one sample ({STUDY_DT_S} s); '
+                             f'found {args.duration}')
+    check_scalar('--period', args.period, lo=0.0, lo_open=True, hi=1.0e5)
+    if args.cmd == 'grid':
+        for g in args.gammas:
+            check_scalar('--gammas', g, lo=0.0)
+        for e in args.epsilons:
+            check_scalar('--epsilons', e, lo=0.0)
+        for a in args.amplitudes:
+            if check_scalar('--amplitudes', a, lo=-1.0, hi=1.0) == 0.0:
+                raise ParameterError('--amplitudes must not hold 0 (the measures are relative '
+                                     'to the amplitude); found 0.0')
+    else:
+        _count('--n', args.n, 1)
+        for name, (lo, hi), top in (('--gamma-range', args.gamma_range, None),
+                                    ('--epsilon-range', args.epsilon_range, None),
+                                    ('--amplitude-range', args.amplitude_range, 1.0)):
+            check_scalar(name, lo, lo=0.0, lo_open=True, hi=top)
+            check_scalar(name, hi, lo=0.0, lo_open=True, hi=top)
+            if hi < lo:
+                raise ParameterError(f'{name} needs LO <= HI; found {lo} {hi}')
 
 
 def headline_cases(law: str, gamma: float, epsilon: float, extra: dict[str, Any] | None = None,
@@ -125,6 +197,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    'cores this process may use)')
     p.add_argument('--scheduler', default=None, help='Dask distributed scheduler address, e.g. '
                    'tcp://10.0.0.5:8786 (default: local processes)')
+    p.add_argument('--scheduler-timeout-s', type=float, default=SCHEDULER_TIMEOUT_S,
+                   help='give up reaching --scheduler after this long (s); exit code 2')
     p.add_argument('--batch-size', type=int, default=256, help='cases per kernel batch')
     p.add_argument('--csv', action='store_true', help='also write results.csv')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
@@ -149,7 +223,7 @@ def _space(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the command-line interface (sub-commands grid, sample, headline, maps)."""
-    parser = argparse.ArgumentParser(prog='study', description=__doc__.splitlines()[0])
+    parser = _Parser(prog='study', description=__doc__.splitlines()[1])
     sub = parser.add_subparsers(dest='cmd', required=True)
     g = sub.add_parser('grid', help='full factorial grid')
     _space(g)
@@ -176,8 +250,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``study`` executable; returns the exit code."""
+    """Entry point of the ``study`` executable; returns the exit code (see the module doc)."""
     args = build_parser().parse_args(argv)
+    try:
+        _check_args(args)
+        return _run(args)
+    except (ParameterError, SchedulerUnreachable) as err:
+        print(f'study: {err}', file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
     if args.cmd == 'maps':
         rows = read_results(args.out)
         if not rows:
@@ -200,7 +283,8 @@ def main(argv: list[str] | None = None) -> int:
                                seed=args.seed)
     th = Thresholds(bound_rel=args.bound_rel, drift_tol=args.drift_tol)
     rows = run_study(cases, args.out, jobs=args.jobs, scheduler=args.scheduler,
-                     batch_size=args.batch_size, thresholds=th, progress=not args.no_progress)
+                     batch_size=args.batch_size, thresholds=th, progress=not args.no_progress,
+                     scheduler_timeout_s=args.scheduler_timeout_s)
     write_table(rows, args.out / 'results.parquet')
     print(f'results written to {args.out / "results.parquet"} ({len(rows)} runs)')
     if args.csv:

@@ -26,10 +26,11 @@ ones (cg_mrac.laws.AdaptiveLaw.gains).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 import hashlib
 import itertools
 import json
+import math
 from typing import Any, Iterable, Sequence
 
 from cg_bringup.reference import ReferenceSettings
@@ -38,9 +39,11 @@ from cg_mrac.laws import LAWS
 from cg_mrac.settings import MracSettings
 from cg_plant.errors import ParameterError
 from cg_plant.plant_settings import PlantSettings
+from cg_plant.validation import check_scalar
 import numpy as np
 
-__all__ = ['CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'Case', 'grid_cases', 'sample_cases', 'unique']
+__all__ = ['CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'STUDY_DT_S', 'Case', 'grid_cases',
+           'sample_cases', 'unique']
 
 #: Sensor noise std (alpha rad, q rad/s) at noise level 1; a case's ``noise`` multiplies it.
 NOISE_STD = (0.0005, 0.002)
@@ -54,6 +57,8 @@ CG_MOTIONS: dict[str, dict[str, Any]] = {
               'cg_t_end_s': 300.0},
     'step': {'cg_schedule': 'step', 'cg_s_start': 0.0, 'cg_s_end': 1.0, 'cg_t_start_s': 100.0},
 }
+#: Sample time of every study run (s): the plant's default.
+STUDY_DT_S = PlantSettings().dt_s
 #: Time of the c.g. event a recovery time is counted from (s).
 CG_EVENT_S = {'aft': 0.0, 'forward': 0.0, 'drift': 0.0, 'step': 100.0}
 
@@ -92,8 +97,18 @@ class Case:
         if self.cg not in CG_MOTIONS:
             raise ParameterError(f'unknown c.g. motion {self.cg!r}; expected one of '
                                  f'{sorted(CG_MOTIONS)}')
-        if self.noise < 0:
-            raise ParameterError(f'noise must be >= 0; found {self.noise}')
+        check_scalar('noise', self.noise, lo=0.0)
+        if round(check_scalar('duration_s', self.duration_s, lo=0.0, lo_open=True)
+                 / STUDY_DT_S) < 1:
+            raise ParameterError(f'duration_s must be at least one sample ({STUDY_DT_S} s); '
+                                 f'found {self.duration_s}')
+        check_scalar('period_s', self.period_s, lo=0.0, lo_open=True)
+        if check_scalar('amplitude_rad', self.amplitude_rad, lo=-1.0, hi=1.0) == 0.0:
+            raise ParameterError('amplitude_rad must not be 0 (the measures are relative to '
+                                 'it); found 0.0')
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ParameterError(f'seed must be an integer >= 0; found {self.seed!r}')
         extra = tuple(sorted((str(k), v) for k, v in dict(self.extra).items()))
         object.__setattr__(self, 'extra', extra)
         self.mrac_settings()  # validates gamma, epsilon and extra
@@ -118,10 +133,12 @@ class Case:
         else:
             changes.update(gamma_z=self.gamma, gamma_r=self.gamma, gamma_i=self.gamma,
                            epsilon=self.epsilon)
-        try:
-            return MracSettings(**changes)
-        except TypeError as err:
-            raise ParameterError(f'bad MRAC setting in extra {dict(self.extra)}: {err}') from err
+        known = {f.name for f in fields(MracSettings)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ParameterError(f'bad MRAC setting in extra {dict(self.extra)}: unknown name(s) '
+                                 f'{unknown}; expected some of {sorted(known)}')
+        return MracSettings(**changes)
 
     def _plant(self, cg: str, noise: float) -> PlantSettings:
         return PlantSettings(**CG_MOTIONS[cg], noise_alpha_rad=noise * NOISE_STD[0],
@@ -166,8 +183,8 @@ def grid_cases(laws: Sequence[str], gammas: Sequence[float], epsilons: Sequence[
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float, n: int) -> np.ndarray:
-    if lo <= 0 or hi < lo:
-        raise ParameterError(f'log-uniform range needs 0 < lo <= hi; found [{lo}, {hi}]')
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0 or hi < lo:
+        raise ParameterError(f'log-uniform range needs 0 < lo <= hi (finite); found [{lo}, {hi}]')
     return np.exp(rng.uniform(np.log(lo), np.log(hi), n))
 
 

@@ -35,7 +35,31 @@ from cg_bringup.study_cases import Case, unique
 from cg_bringup.study_kernel import run_batch
 from cg_bringup.study_metrics import case_metrics, Thresholds
 
-__all__ = ['make_batches', 'read_results', 'run_case_batch', 'run_study', 'write_table']
+__all__ = ['SCHEDULER_TIMEOUT_S', 'SchedulerUnreachable', 'connect_scheduler', 'make_batches',
+           'read_results', 'run_case_batch', 'run_study', 'write_table']
+
+#: How long to try to reach a Dask scheduler before giving up (s).
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+class SchedulerUnreachable(ConnectionError):
+    """The Dask scheduler given with ``--scheduler`` cannot be reached (or the address is bad)."""
+
+
+def connect_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S):
+    """
+    Return a ``distributed.Client`` connected to ``address``, or raise SchedulerUnreachable.
+
+    Fails within ``timeout_s`` (instead of Dask's 30 s default) with one line naming the address.
+    """
+    from distributed import Client
+    try:
+        return Client(address, timeout=timeout_s)
+    except ValueError as err:  # a malformed address: no port, unknown scheme
+        raise SchedulerUnreachable(f'bad Dask scheduler address {address!r}: {err}') from None
+    except (OSError, TimeoutError) as err:
+        raise SchedulerUnreachable(f'cannot reach the Dask scheduler at {address} within '
+                                   f'{timeout_s:g} s ({err})') from None
 
 
 def run_case_batch(cases: Sequence[Case], thresholds: Thresholds = Thresholds(),
@@ -120,7 +144,8 @@ def _default_jobs() -> int:
 def run_study(cases: Sequence[Case], out_dir: Path, *, jobs: int | None = None,
               scheduler: str | None = None, batch_size: int = 256,
               thresholds: Thresholds = Thresholds(), progress: bool = True,
-              log: Callable[[str], None] = print) -> list[dict[str, Any]]:
+              log: Callable[[str], None] = print,
+              scheduler_timeout_s: float = SCHEDULER_TIMEOUT_S) -> list[dict[str, Any]]:
     """
     Run every case not yet in ``out_dir`` and return all rows (old and new), in case order.
 
@@ -143,6 +168,8 @@ def run_study(cases: Sequence[Case], out_dir: Path, *, jobs: int | None = None,
         Show a tqdm progress bar.
     log
         Where progress lines go.
+    scheduler_timeout_s
+        How long to try to reach ``scheduler`` (s); SchedulerUnreachable after that.
 
     """
     out_dir = Path(out_dir)
@@ -154,17 +181,23 @@ def run_study(cases: Sequence[Case], out_dir: Path, *, jobs: int | None = None,
             f'{len(todo)} to run')
     jobs = _default_jobs() if jobs is None else max(1, int(jobs))
     if todo:
+        # Connect before any work: an unreachable scheduler is one line within seconds.
+        client = None if scheduler is None else connect_scheduler(scheduler, scheduler_timeout_s)
         workers = jobs if scheduler is None else 4
         size = max(16, min(batch_size, math.ceil(len(todo) / workers)))
         batches = make_batches(todo, size)
         total = sum(len(b) * round(b[0].duration_s / 0.001) for b in batches)
         bar = _progress_bar(total, progress)
         t0 = time.perf_counter()
-        for batch, rows in _execute(batches, jobs, scheduler, thresholds):
-            write_table(rows, out_dir / 'parts' / f'{_batch_id(batch)}.parquet')
-            for r in rows:
-                done[r['case_id']] = r
-            bar.update(len(batch) * round(batch[0].duration_s / 0.001))
+        try:
+            for batch, rows in _execute(batches, jobs, client, thresholds):
+                write_table(rows, out_dir / 'parts' / f'{_batch_id(batch)}.parquet')
+                for r in rows:
+                    done[r['case_id']] = r
+                bar.update(len(batch) * round(batch[0].duration_s / 0.001))
+        finally:
+            if client is not None:
+                client.close()
         bar.close()
         log(f'study: ran {len(todo)} cases in {time.perf_counter() - t0:.1f} s '
             f'({"dask " + scheduler if scheduler else f"{jobs} local process(es)"})')
@@ -177,16 +210,14 @@ def _progress_bar(total: int, enabled: bool):
                 desc='scenario-steps', smoothing=0.1)
 
 
-def _execute(batches: list[list[Case]], jobs: int, scheduler: str | None,
-             thresholds: Thresholds):
-    """Yield (batch, rows) as batches finish."""
-    if scheduler is not None:
-        from distributed import Client, as_completed as dask_completed
-        with Client(scheduler) as client:
-            futures = {client.submit(run_case_batch, b, thresholds, pure=False): i
-                       for i, b in enumerate(batches)}
-            for fut in dask_completed(futures):
-                yield batches[futures[fut]], fut.result()
+def _execute(batches: list[list[Case]], jobs: int, client: Any, thresholds: Thresholds):
+    """Yield (batch, rows) as batches finish (on the Dask ``client`` if given)."""
+    if client is not None:
+        from distributed import as_completed as dask_completed
+        futures = {client.submit(run_case_batch, b, thresholds, pure=False): i
+                   for i, b in enumerate(batches)}
+        for fut in dask_completed(futures):
+            yield batches[futures[fut]], fut.result()
         return
     if jobs == 1 or len(batches) == 1:
         for b in batches:
