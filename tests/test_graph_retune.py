@@ -17,7 +17,7 @@ pytestmark = pytest.mark.graph
 NEW_GAMMA_Z = 300.0
 #: (parameter, bad value): NaN, inf, negative gain, out of range, wrong type, read-only.
 BAD_VALUES = [('gamma_z', math.nan), ('gamma_z', math.inf), ('gamma_z', -1.0),
-              ('epsilon', 11.0), ('gamma_z', 'fast'), ('gamma_z', 2), ('law', 'other'),
+              ('epsilon', 11.0), ('gamma_z', 'fast'), ('gamma_z', True), ('law', 'other'),
               ('kz_max', 0.0)]
 
 

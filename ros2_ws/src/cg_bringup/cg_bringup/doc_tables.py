@@ -271,7 +271,8 @@ def parameter_tables() -> str:
              '`ros2 param set` takes effect on the next sample; *read-only*: set it at start '
              '(`--ros-args -p name:=value` or `--params-file`); *start-up only*: read once '
              'when the node starts. Ranges are checked: a value outside is refused with a '
-             'reason.']
+             'reason. A floating-point parameter also takes an integer (`50` is 50.0); any '
+             'other type is refused.']
     for entry in _node_entries():
         rows = node_parameters(entry.module)
         parts.append(f'\n**{entry.node}** (`ros2 run {entry.package} {entry.executable}`, '

@@ -20,11 +20,17 @@ ParameterDescriptor built from the field's ``SettingSpec`` (description + unit, 
 read_only), validates every set request with the dataclass's own checks and applies accepted
 values to ``.settings`` (and calls ``on_change``). A bad value (NaN, inf, out of range, wrong
 type, read-only) is rejected with a reason that names the parameter and what was expected.
+
+An integer is accepted for a floating-point parameter (``ros2 param set /mrac gamma_z 50``, or
+``-p gamma_z:=50`` at start) and stored as the double 50.0, element-wise for double arrays:
+ROS users type integers, and rclpy refuses them for a statically typed double. Any other type
+is refused as before.
 """
 from __future__ import annotations
 
 import dataclasses
 from typing import Any, Callable, Iterable
+import weakref
 
 from cg_plant.errors import ParameterError
 from cg_plant.settings import setting_specs, SettingSpec, with_changes
@@ -33,9 +39,68 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ['SettingsParameters', 'descriptor_for', 'parameter_type_for']
+__all__ = ['SettingsParameters', 'accept_integers_for_doubles', 'descriptor_for',
+           'parameter_type_for']
 
 OnChange = Callable[[Any, frozenset], None]
+
+#: Nodes that have the integer-to-double pre-set callback (one per node: rclpy concatenates
+#: what every pre-set callback returns, so a second one would set each parameter twice).
+_WIDENING_NODES: 'weakref.WeakSet[Node]' = weakref.WeakSet()
+
+_WIDEN = {Parameter.Type.INTEGER: (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
+          Parameter.Type.INTEGER_ARRAY: (ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                         Parameter.Type.DOUBLE_ARRAY)}
+
+
+def _widened(param: Parameter, declared_type: int | None) -> Parameter:
+    """``param`` as a double (array) if it is an integer (array) for a double (array) type."""
+    target = _WIDEN.get(param.type_)
+    if target is None or declared_type != target[0]:
+        return param
+    value = float(param.value) if param.type_ == Parameter.Type.INTEGER else \
+        [float(v) for v in param.value]
+    return Parameter(param.name, target[1], value)
+
+
+def accept_integers_for_doubles(node: Node) -> None:
+    """
+    Let ``node`` take an INTEGER for every statically typed DOUBLE (or array) parameter.
+
+    A pre-set callback (rclpy >= 7: ``add_pre_set_parameters_callback``, called before the type
+    check of every set request, from the node or the SetParameters services) turns such a value
+    into the double it means; descriptors, ranges and the validation callbacks then see a
+    double. Idempotent: one callback per node.
+    """
+    if node in _WIDENING_NODES:
+        return
+
+    def widen(params: list[Parameter]) -> list[Parameter]:
+        out = []
+        for p in params:
+            declared = node.describe_parameter(p.name) if node.has_parameter(p.name) else None
+            static = declared is not None and not declared.dynamic_typing
+            out.append(_widened(p, declared.type if static else None))
+        return out
+
+    node.add_pre_set_parameters_callback(widen)
+    _WIDENING_NODES.add(node)
+
+
+def _widen_overrides(node: Node, kinds: dict[str, int]) -> None:
+    """
+    Integer start-up overrides (``-p gamma_z:=50``, a parameter file) of double fields as doubles.
+
+    Declaration applies overrides without the pre-set callbacks, and rclpy offers no public view
+    of them: this edits rclpy's own override table (``Node._parameter_overrides``, present since
+    rclpy 1.0); without it an integer override is refused at start-up as before.
+    """
+    overrides = getattr(node, '_parameter_overrides', None)
+    if not isinstance(overrides, dict):
+        return
+    for name, kind in kinds.items():
+        if isinstance(overrides.get(name), Parameter):
+            overrides[name] = _widened(overrides[name], kind)
 
 
 def _default_of(f: dataclasses.Field) -> Any:
@@ -122,6 +187,9 @@ class SettingsParameters:
         self._on_change = on_change
         self._fields = {name: (f, spec) for name, (f, spec) in setting_specs(settings).items()}
         self._declaring = True
+        accept_integers_for_doubles(node)
+        _widen_overrides(node, {name: parameter_type_for(_default_of(f))
+                                for name, (f, _) in self._fields.items()})
         # Validation first, so that defaults and overrides pass the same checks as live sets.
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._apply)
