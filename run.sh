@@ -4,8 +4,8 @@
 #   ./run.sh demo [args]   the main job (closed-loop demo / paper reproduction)
 #   ./run.sh test [args]   the whole test suite (pytest args pass through)
 #   ./run.sh setup         set up only
-#   ./run.sh shell         a bash with the workspace sourced
-#   ./run.sh exec CMD...   run CMD inside the environment
+#   ./run.sh shell         a bash with the workspace sourced (its executables on PATH)
+#   ./run.sh exec CMD...   run CMD inside the environment (e.g. ./run.sh exec supervisor --help)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 VENV="$ROOT/.venv"
@@ -69,6 +69,15 @@ source_workspace() {
   source "$WS/install/setup.bash" >/dev/null 2>&1 || true
   set -u
   export AMENT_PREFIX_PATH="$WS/install/cg_plant:$WS/install/cg_baseline:$WS/install/cg_mrac:$WS/install/cg_bringup:$AMENT_PREFIX_PATH"
+  # ament_python packages install their executables in <prefix>/lib/<pkg>/ (where `ros2 run`
+  # looks), which colcon's setup.bash does not put on PATH: add them, so that `./run.sh exec
+  # supervisor ...` and a `./run.sh shell` find every executable of the workspace by name.
+  local prefix bin
+  for prefix in "$WS"/install/*/; do
+    bin="${prefix}lib/$(basename "$prefix")"
+    if [ -d "$bin" ]; then PATH="$bin:$PATH"; fi
+  done
+  export PATH
 }
 
 setup_all() {
