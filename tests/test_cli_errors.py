@@ -289,4 +289,3 @@ def test_study_maps_without_results_is_exit_1(tmp_path):
                           text=True, timeout=120)
     assert done.returncode == 1 and 'Traceback' not in done.stderr
     assert done.stderr.strip() == f'study: no results under {tmp_path / "none"}/parts'
-
