@@ -5,6 +5,8 @@
   default shared-memory transport cannot reach a peer in another container; with this profile
   every participant talks UDPv4 over the bridge. Loaded through FASTRTPS_DEFAULT_PROFILES_FILE
   (Fast DDS 2.x, ROS 2 Jazzy) / FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x), see compose.yaml.
+  The 4 s participant lease is the graph's own (ros2_ws/src/cg_bringup/config/fastdds_graph.xml,
+  docs/faults.md): a node that dies without goodbye leaves the others' view within 4 s.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -19,6 +21,12 @@
         <transport_id>cg_udpv4</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>4</sec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
     </rtps>
   </participant>
 </profiles>
