@@ -38,6 +38,7 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
+from cg_bringup.cli import OneLineParser
 from cg_bringup.study_cases import (Case, CG_MOTIONS, grid_cases, sample_cases,
                                     STUDY_DT_S)
 from cg_bringup.study_maps import write_maps
@@ -74,14 +75,6 @@ def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
     except (ParameterError, ValueError) as err:
         raise ParameterError(f'--set: {err}') from None
     return out
-
-
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line (``study grid: error: ...``), exit 2."""
-
-    def error(self, message: str) -> None:
-        """Print ``message`` as one line and exit 2 (argparse prints the whole usage first)."""
-        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
 
 def _count(name: str, value: int, lo: int) -> None:
@@ -223,7 +216,7 @@ def _space(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the command-line interface (sub-commands grid, sample, headline, maps)."""
-    parser = _Parser(prog='study', description=__doc__.splitlines()[1])
+    parser = OneLineParser(prog='study', description=__doc__.splitlines()[1])
     sub = parser.add_subparsers(dest='cmd', required=True)
     g = sub.add_parser('grid', help='full factorial grid')
     _space(g)

@@ -50,6 +50,7 @@ import sys
 import time
 from typing import Any, Mapping
 
+from cg_bringup.cli import OneLineParser
 from cg_bringup.domain import claim_domain_id, domain_id, GHOST_GRACE_S
 from cg_bringup.graph import (build_params, END_RUN, find_share_file, graph_nodes, node_command,
                               NODE_PARAMETERS, NodeSpec, RECORDER, RESPAWN, write_params)
@@ -365,7 +366,7 @@ def _positive(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='supervisor', description=__doc__.split('\n\n')[0])
+    p = OneLineParser(prog='supervisor', description=__doc__.split('\n\n')[0])
     p.add_argument('--params', type=Path, help='ROS parameter file (default: the installed '
                    'cg_bringup/config/cg_mrac.yaml)')
     p.add_argument('--scenario', help='named scenario (cg_bringup.scenario.SCENARIOS) laid '
