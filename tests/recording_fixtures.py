@@ -1,11 +1,13 @@
 """Helpers of the recording tests: a synthetic publisher process, recorder start/stop, values.
 
-``python tests/recording_fixtures.py N RATE [--hold]`` publishes N samples at RATE samples/s on
-every graph topic (as the lock-step graph does: /clock, then one stamped JointState per topic,
-all stamped t_k = k ms, with the graph's QoS: reliable, transient local, depth 1000) plus one
-/diagnostics message per 100 samples, after waiting until the recorder subscribed to each topic.
-Values are a known function of (topic, k, field index) so a test can check every decoded
-message. With --hold it then sleeps until killed.
+``python tests/recording_fixtures.py N RATE [--hold] [--t0-s T0] [--pre-clock M] [--bad-stamp]``
+publishes N samples at RATE samples/s on every graph topic (as the lock-step graph does: /clock,
+then one stamped JointState per topic, all stamped t_k = T0 + k ms, with the graph's QoS:
+reliable, volatile, depth 1000) plus one /diagnostics message per 100 samples, after waiting
+until the recorder subscribed to each topic. Values are a known function of (topic, k, field
+index) so a test can check every decoded message. --pre-clock M first publishes M /diagnostics
+messages before any /clock; --bad-stamp adds one /reference message stamped 10^5 s ahead at
+k = N / 2. With --hold it then sleeps until killed.
 
 ``graph_bag`` runs a short scenario through the real node graph with the recorder, once per test
 session, for the analysis and replay tests.
@@ -80,14 +82,26 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 30
     return out or ''
 
 
-def run_publisher(n: int, rate_hz: float = 1000.0, *, hold: bool = False) -> subprocess.Popen:
+BAD_STAMP_NS = 10 ** 14  # how far ahead --bad-stamp stamps its /reference message
+
+
+def run_publisher(n: int, rate_hz: float = 1000.0, *, hold: bool = False, t0_s: float = 0.0,
+                  pre_clock: int = 0, bad_stamp: bool = False) -> subprocess.Popen:
     """Start this file as the publisher process (``rate_hz`` samples per second)."""
-    args = [sys.executable, __file__, str(n), str(rate_hz)] + (['--hold'] if hold else [])
+    args = [sys.executable, __file__, str(n), str(rate_hz), '--t0-s', repr(t0_s),
+            '--pre-clock', str(pre_clock)]
+    args += (['--hold'] if hold else []) + (['--bad-stamp'] if bad_stamp else [])
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=dict(os.environ))
 
 
-def _publish(n: int, rate_hz: float, hold: bool) -> None:
+def sample_time_ns(k: int, t0_s: float = 0.0) -> int:
+    """Stamp of sample k (ns)."""
+    return round(t0_s * 1e9) + k * DT_NS
+
+
+def _publish(n: int, rate_hz: float, hold: bool, t0_s: float = 0.0, pre_clock: int = 0,
+             bad_stamp: bool = False) -> None:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -99,7 +113,7 @@ def _publish(n: int, rate_hz: float, hold: bool) -> None:
     rclpy.init()
     node = rclpy.create_node('synthetic_graph')
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                     durability=DurabilityPolicy.VOLATILE)
     pubs = {t: node.create_publisher(JointState, t, qos) for t in FIELDS}
     clock = node.create_publisher(Clock, '/clock', qos)
     diag = node.create_publisher(DiagnosticArray, '/diagnostics', 100)
@@ -108,13 +122,18 @@ def _publish(n: int, rate_hz: float, hold: bool) -> None:
     while any(p.get_subscription_count() == 0 for p in everyone) and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)  # let reliable matching settle in both directions
+    for i in range(pre_clock):
+        diag.publish(DiagnosticArray(status=[DiagnosticStatus(name='synthetic',
+                                                              message=f'before clock {i}')]))
+    if pre_clock:
+        time.sleep(0.5)  # received well before the first /clock
     msgs = {t: JointState(name=list(f)) for t, f in FIELDS.items()}
     t0 = time.monotonic()
     for k in range(n):
         delay = t0 + k / rate_hz - time.monotonic()
         if delay > 0:
             time.sleep(delay)
-        t_ns = k * DT_NS
+        t_ns = sample_time_ns(k, t0_s)
         sec, nsec = divmod(t_ns, 1_000_000_000)
         c = Clock()
         c.clock.sec, c.clock.nanosec = sec, nsec
@@ -124,6 +143,11 @@ def _publish(n: int, rate_hz: float, hold: bool) -> None:
             m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
             m.position = [expected_value(topic, k, i) for i in range(len(FIELDS[topic]))]
             pub.publish(m)
+        if bad_stamp and k == n // 2:
+            bad = JointState(name=list(FIELDS['/reference']), position=[0.0])
+            bad.header.stamp.sec, bad.header.stamp.nanosec = divmod(t_ns + BAD_STAMP_NS,
+                                                                    1_000_000_000)
+            pubs['/reference'].publish(bad)
         if k % DIAG_EVERY == 0:
             d = DiagnosticArray(status=[DiagnosticStatus(name='synthetic', message=str(k))])
             d.header.stamp.sec, d.header.stamp.nanosec = sec, nsec
@@ -138,7 +162,17 @@ def _publish(n: int, rate_hz: float, hold: bool) -> None:
 
 
 if __name__ == '__main__':
-    _publish(int(sys.argv[1]), float(sys.argv[2]), '--hold' in sys.argv[3:])
+    import argparse
+
+    _p = argparse.ArgumentParser()
+    _p.add_argument('n', type=int)
+    _p.add_argument('rate_hz', type=float)
+    _p.add_argument('--hold', action='store_true')
+    _p.add_argument('--t0-s', type=float, default=0.0)
+    _p.add_argument('--pre-clock', type=int, default=0)
+    _p.add_argument('--bad-stamp', action='store_true')
+    _a = _p.parse_args()
+    _publish(_a.n, _a.rate_hz, _a.hold, _a.t0_s, _a.pre_clock, _a.bad_stamp)
 
 
 _GRAPH_BAGS: dict[str, tuple] = {}

@@ -108,7 +108,7 @@ def test_schemas_and_channels_are_rosbag2s(recorded):
             # what DDS discovery reports of the publisher (history and depth are not sent,
             # so rosbag2 too records 'unknown' and 0 for them)
             offer = yaml.safe_load(ch.metadata['offered_qos_profiles'])[0]
-            assert (offer['reliability'], offer['durability']) == ('reliable', 'transient_local')
+            assert (offer['reliability'], offer['durability']) == ('reliable', 'volatile')
     log_times = [m.log_time for _, _, m in make_reader(
         open(next(bag.glob('*.mcap')), 'rb')).iter_messages(topics=['/plant/state'])]
     assert log_times == sorted(log_times) and log_times[0] > 10 ** 18  # wall clock, ns

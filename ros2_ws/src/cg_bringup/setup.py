@@ -41,6 +41,7 @@ setup(
             'reference_node = cg_bringup.reference_node:main',
             'supervisor = cg_bringup.supervisor:main',
             'recorder = cg_bringup.recorder_node:main',
+            'reindex = cg_bringup.reindex:main',
             'replay = cg_bringup.replay_node:main',
             'analyse = cg_bringup.analyse:main',
             'study = cg_bringup.study:main',

@@ -21,10 +21,16 @@ every topic of ``cg_plant.interfaces.TOPICS`` plus /parameter_events and /diagno
 ``flush_period_s`` (1.0: a chunk is finished at least this often, so SIGKILL loses at most that
 much), ``queue_depth`` (10000: reader history per topic), ``status_period_s`` (1.0).
 
-Each message: log time = receive time on the node clock (with use_sim_time: simulation time,
-at least the newest /clock taken, and for the graph's sample topics never before the sample's
-own stamp), publish time = its header / leading Time stamp when the type has one, else the
-receive time.
+Each message: log time = receive time on the node clock, publish time = its header / leading
+Time stamp when the type has one, else the receive time. With use_sim_time the log time is
+simulation time, as ``ros2 bag record --use-sim-time`` writes it: the newest /clock taken (the
+node clock trails the messages this node takes directly); messages that arrive before the first
+/clock are held and logged at its time (rosbag2 does not record them at all; at most
+``queue_depth`` are held, then logged at the node clock, 0); a graph sample's own stamp is
+used when it is ahead of that clock by at most one clock step (the sample of the step in
+progress), after the queued /clock messages were taken; a stamp further ahead (a bad or
+wall-clock stamp) is not trusted. So metadata.yaml's starting_time and duration are the
+simulated span of the recording.
 Subscriptions request the QoS the publishers offer (reliable unless a publisher offers best
 effort; transient local if all do), as rosbag2 does; before a publisher exists, what the graph's
 publishers offer (``cg_plant.interfaces.QOS``: transient local for the data topics, so samples
@@ -33,6 +39,14 @@ when the first message arrived. Once every subscription exists the node publishe
 DiagnosticStatus ``recorder`` with message ``ready`` on /diagnostics, then its counts every
 status period.
 SIGINT / SIGTERM: take what is still queued, then write the summary and metadata.yaml.
+
+Disk full: one line ``no space left on <bag dir> after N messages``, recording stops, the bag is
+finished with what fits (every message in a complete chunk; summary and metadata.yaml, using the
+writer's reserve file), exit code ``EXIT_DISK_FULL``.
+
+Exit codes: 0 stopped by SIGINT / SIGTERM (or ROS shutdown), bag closed; 2 bad parameters or the
+bag directory exists (``EXIT_BAD_PARAMETERS``); 6 disk full (``EXIT_DISK_FULL``); 7 another write
+error (``EXIT_WRITE_ERROR``, the bag is finished as far as possible).
 
 Run stand-alone: ``ros2 run cg_bringup recorder --ros-args -p output_dir:=/tmp/bag``.
 """
@@ -43,7 +57,7 @@ import signal
 import sys
 import time
 
-from cg_bringup.bag_writer import BagWriter, OfferedQos
+from cg_bringup.bag_writer import BagDiskFullError, BagWriter, BagWriterError, OfferedQos
 from cg_bringup.msg_definition import stamp_from_cdr
 from cg_plant.interfaces import FIELDS, QOS, TOPICS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -55,7 +69,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['EXTRA_TOPICS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main', 'message_class']
+__all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_DISK_FULL', 'EXIT_WRITE_ERROR', 'EXTRA_TOPICS',
+           'Recorder', 'SIM_STAMPED', 'default_topics', 'main', 'message_class']
+
+#: Exit code: bad parameters, or the bag directory exists already.
+EXIT_BAD_PARAMETERS = 2
+#: Exit code: the disk (or quota) is full; the bag holds what fitted and is closed.
+EXIT_DISK_FULL = 6
+#: Exit code: another write error; the bag is finished as far as possible.
+EXIT_WRITE_ERROR = 7
 
 #: Sleep between polls when nothing was queued (s): at 21 k msg/s that is ~40 messages.
 IDLE_SLEEP_S = 0.002
@@ -134,8 +156,15 @@ class Recorder(Node):
         self._subs: dict[str, object] = {}
         self._clock = self.get_clock()
         self._busy_s = 0.0
+        self._received = 0  # messages the executor delivered (the rest are taken by poll)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._sim_now = 0
+        self._clock_step = 0
+        # use_sim_time: messages received before the first /clock, logged at its time
+        self._awaiting_clock = self._sim_time and '/clock' in self._wanted
+        self._held: list[tuple[str, bytes, int | None]] = []
+        #: The write error that stopped the recording (BagDiskFullError when the disk is full).
+        self.stop_reason: BagWriterError | None = None
         self._requested: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._subscribe_known()
@@ -143,7 +172,7 @@ class Recorder(Node):
         # first /clock, and 'ready' must go out before the graph starts it.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.5, self._discover, clock=steady)
-        self.create_timer(flush_period_s, self._writer.flush, clock=steady)
+        self.create_timer(flush_period_s, self._flush, clock=steady)
         self.create_timer(status_period_s, self._publish_status, clock=steady)
         self.get_logger().info(
             f'recording {len(self._wanted)} topics to {self._writer.path} '
@@ -242,30 +271,92 @@ class Recorder(Node):
     def _on_message(self, topic: str, data: bytes) -> None:
         """Subscription callback: write this message, then what else is queued on the topic."""
         t0 = time.perf_counter()
+        self._received += 1
         self._write(topic, data, self._clock.now().nanoseconds)
         self._take(topic, self._BATCH)
         self._busy_s += time.perf_counter() - t0
 
     def _write(self, topic: str, data: bytes, now_ns: int) -> None:
-        """Write one message received at ``now_ns`` (node clock)."""
+        """Write one message received at ``now_ns`` (node clock); nothing once writing failed."""
+        if self.stop_reason is not None:
+            return
         w = self._writer
-        if not w.has_topic(topic):
-            infos = self.get_publishers_info_by_topic(topic)
-            hashes = [str(i.topic_type_hash) for i in infos]
-            w.add_topic(topic, self._wanted[topic], [_offered(i.qos_profile) for i in infos],
-                        next((h for h in hashes if h.startswith('RIHS')), None))
-        stamp = stamp_from_cdr(data) if w.is_stamped(topic) else None
-        if self._sim_time and stamp is not None:
-            # The node clock follows /clock through the executor, behind the messages this node
-            # takes directly, and discovery may match /clock after the data topics. The newest
-            # /clock taken here is a better "now"; and a graph sample stamped t (simulation
-            # time) cannot have been received before t.
-            if topic == '/clock':
-                self._sim_now = max(self._sim_now, stamp)
-            now_ns = max(now_ns, self._sim_now)
-            if topic in SIM_STAMPED:
-                now_ns = max(now_ns, stamp)
-        w.write(topic, data, now_ns, now_ns if stamp is None else stamp)
+        try:
+            if not w.has_topic(topic):
+                infos = self.get_publishers_info_by_topic(topic)
+                hashes = [str(i.topic_type_hash) for i in infos]
+                w.add_topic(topic, self._wanted[topic], [_offered(i.qos_profile) for i in infos],
+                            next((h for h in hashes if h.startswith('RIHS')), None))
+            stamp = stamp_from_cdr(data) if w.is_stamped(topic) else None
+            if self._sim_time:
+                if self._awaiting_clock:
+                    if topic != '/clock':
+                        self._hold(topic, data, stamp, now_ns)
+                        return
+                    self._clock_started(stamp)
+                now_ns = self._sim_log_time(topic, stamp, now_ns)
+            w.write(topic, data, now_ns, now_ns if stamp is None else stamp)
+        except BagWriterError as err:
+            self._write_failed(err)
+
+    def _sim_log_time(self, topic: str, stamp: int | None, now_ns: int) -> int:
+        """
+        Log time (simulation time) of a message with ``stamp`` received at node time ``now_ns``.
+
+        The node clock follows /clock through the executor, behind the messages this node takes
+        directly: the newest /clock taken here is "now". A graph sample stamped ahead of it by
+        at most one clock step is the sample of the step in progress (its /clock may still be
+        queued): logged at its stamp. Further ahead: the queued /clock messages are taken first;
+        a stamp still ahead is not trusted (a bad stamp, a wall-clock stamp).
+        """
+        if topic == '/clock' and stamp is not None:
+            if stamp > self._sim_now:
+                self._clock_step = stamp - self._sim_now
+            self._sim_now = max(self._sim_now, stamp)
+        now = max(now_ns, self._sim_now)
+        if stamp is not None and topic in SIM_STAMPED and stamp > now:
+            if stamp > now + self._clock_step and '/clock' in self._subs:
+                self._take('/clock', self._BATCH)
+                now = max(now, self._sim_now)
+            if stamp <= now + self._clock_step:
+                now = stamp
+        return now
+
+    def _hold(self, topic: str, data: bytes, stamp: int | None, now_ns: int) -> None:
+        """Keep a message that arrived before the first /clock (use_sim_time)."""
+        self._held.append((topic, data, stamp))
+        if len(self._held) >= self._depth:
+            self.get_logger().warning(
+                f'use_sim_time is set but no /clock arrived in {len(self._held)} messages: '
+                'logging them at the node clock (is anything publishing /clock?)')
+            self._awaiting_clock = False
+            self._release_held(now_ns)
+
+    def _clock_started(self, first_clock_ns: int | None) -> None:
+        """First /clock: write the held messages at its time (what rosbag2 logs first)."""
+        self._awaiting_clock = False
+        self._sim_now = max(self._sim_now, first_clock_ns or 0)
+        self._release_held(self._sim_now)
+
+    def _release_held(self, log_ns: int) -> None:
+        held, self._held = self._held, []
+        for topic, data, stamp in held:
+            self._writer.write(topic, data, log_ns, log_ns if stamp is None else stamp)
+
+    def _write_failed(self, err: BagWriterError) -> None:
+        """A write failed: stop recording (the main loop ends, ``close`` finishes the bag)."""
+        if err is not self._writer.failed:
+            raise err
+        if self.stop_reason is None:
+            self.stop_reason = err
+
+    def _flush(self) -> None:
+        if self.stop_reason is not None or self._writer.closed:
+            return
+        try:
+            self._writer.flush()
+        except BagWriterError as err:
+            self._write_failed(err)
 
     def _take(self, topic: str, limit: int) -> int:
         """Take up to ``limit`` queued messages of ``topic`` without the executor; return count."""
@@ -329,24 +420,53 @@ class Recorder(Node):
     def drain(self, executor, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
         """Keep taking messages until none arrived for ``quiet_s`` (at most ``limit_s``)."""
         end = time.monotonic() + limit_s
-        last, quiet_since = -1, time.monotonic()
-        while time.monotonic() < end:
-            if self.poll() == 0:
+        quiet_since = time.monotonic()
+        while time.monotonic() < end and self.stop_reason is None:
+            taken = self.poll()
+            if taken == 0:
+                before = self._received
                 executor.spin_once(timeout_sec=0.05)
-            n = self._writer.message_count
-            if n != last:
-                last, quiet_since = n, time.monotonic()
+                taken = self._received - before
+            if taken:
+                quiet_since = time.monotonic()
             elif time.monotonic() - quiet_since >= quiet_s:
                 break
 
-    def close(self) -> None:
-        """Finalize the bag (summary, statistics, metadata.yaml) and log what was written."""
-        if self._writer.closed:
-            return
-        bag = self._writer.close()
-        counts = ', '.join(f'{t} {n}' for t, n in self._writer.counts().items())
-        self.get_logger().info(f'bag closed: {bag} ({self._writer.message_count} messages: '
+    def close(self) -> int:
+        """
+        Finalize the bag (summary, statistics, metadata.yaml), log what was written; exit code.
+
+        0, or after a write error (``stop_reason``) ``EXIT_DISK_FULL`` / ``EXIT_WRITE_ERROR``,
+        logged in one line.
+        """
+        w = self._writer
+        if w.closed:
+            return 0
+        if self._held and self.stop_reason is None:  # no /clock ever came
+            try:
+                self._release_held(self._clock.now().nanoseconds)
+            except BagWriterError as err:
+                self._write_failed(err)
+        try:
+            bag = w.close()
+        except BagWriterError as err:  # could not even finish it: left as after SIGKILL
+            self.get_logger().error(str(err))
+            return EXIT_DISK_FULL if isinstance(w.failed, BagDiskFullError) else EXIT_WRITE_ERROR
+        code = 0
+        if isinstance(self.stop_reason, BagDiskFullError):
+            self.get_logger().error(
+                f'no space left on {w.bag_dir} after {w.message_count} messages: recording '
+                'stopped; the bag holds them and is closed')
+            code = EXIT_DISK_FULL
+        elif self.stop_reason is not None:
+            self.get_logger().error(
+                f'{self.stop_reason} after {w.message_count} messages: recording stopped; the '
+                'bag holds them and is closed')
+            code = EXIT_WRITE_ERROR
+        counts = ', '.join(f'{t} {n}' for t, n in w.counts().items())
+        self.get_logger().info(f'bag closed: {bag} ({w.message_count} messages: '
                                f'{counts or "none"}; capacity {self.capacity():.0f} msg/s)')
+        return code
 
 
 def main(args=None) -> int:
@@ -361,15 +481,20 @@ def main(args=None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     try:
         node = Recorder()
+    except BagDiskFullError as err:
+        print(f'recorder: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_DISK_FULL
     except Exception as err:  # bad parameters, bag exists: say so and exit non-zero
         print(f'recorder: {err}', file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
+        return EXIT_BAD_PARAMETERS
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     served = 0.0
+    code = 0
     try:
-        while not stop['flag'] and rclpy.ok():
+        while not stop['flag'] and rclpy.ok() and node.stop_reason is None:
             if node.poll() == 0:
                 # Idle: serve the timers now and then (a SingleThreadedExecutor spin_once
                 # rebuilds its wait set: costly at every idle poll), then let messages gather
@@ -379,11 +504,12 @@ def main(args=None) -> int:
                     executor.spin_once(timeout_sec=0.0)
                     served = time.monotonic()
                 time.sleep(IDLE_SLEEP_S)
-        node.drain(executor)
+        if node.stop_reason is None:
+            node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.close()
+        code = node.close()
         try:
             node._publish_status('closed')
         except Exception:  # noqa: BLE001 - the context may be gone already
@@ -391,7 +517,7 @@ def main(args=None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == '__main__':
