@@ -1,6 +1,7 @@
 """The recorder node against a synthetic graph publisher in another process, over DDS."""
 from __future__ import annotations
 
+from collections import Counter
 import signal
 import subprocess
 import sys
@@ -10,8 +11,8 @@ from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 import numpy as np
 import pytest
-from recording_fixtures import (DIAG_EVERY, DT_NS, expected_value, ros_executable,
-                                run_publisher, start_recorder, stop, wait_ready)
+from recording_fixtures import (BAD_STAMP_NS, DIAG_EVERY, DT_NS, expected_value, ros_executable,
+                                run_publisher, sample_time_ns, start_recorder, stop, wait_ready)
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 import yaml
@@ -132,6 +133,50 @@ def test_sigkill_leaves_a_readable_bag_and_the_analysis_says_so(tmp_path, capsys
     assert analyse_main([str(bag), '--no-fig2', '--out', str(tmp_path / 'analysis')]) == 0
     assert 'not closed cleanly' in capsys.readouterr().err
     assert 'not closed cleanly' in (tmp_path / 'analysis' / 'metrics.md').read_text()
+
+
+def test_sim_time_log_times_and_metadata_are_the_simulated_span(tmp_path):
+    """
+    With use_sim_time, metadata.yaml says what ``ros2 bag record --use-sim-time`` would (11.12).
+
+    The simulation clock starts at T0 = 100 s; messages arrive before the first /clock (the
+    recorder's own 'ready' status, the publisher's --pre-clock diagnostics) and one /reference
+    sample carries a stamp 10^5 s ahead. starting_time must be T0 and duration the simulated
+    span (N - 1) dt = last - first log time, within one sample; every message is kept.
+    """
+    n, t0_s = 1000, 100.0
+    bag = tmp_path / 'sim'
+    rec = start_recorder(bag, '-p', 'use_sim_time:=true')
+    try:
+        wait_ready()
+        pub = run_publisher(n, 500.0, t0_s=t0_s, pre_clock=3, bad_stamp=True)
+        out, _ = pub.communicate(timeout=120)
+        assert pub.returncode == 0, out
+    finally:
+        log = stop(rec)
+    assert rec.returncode == 0, log
+    first, last = sample_time_ns(0, t0_s), sample_time_ns(n - 1, t0_s)
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    start = meta['starting_time']['nanoseconds_since_epoch']
+    duration = meta['duration']['nanoseconds']
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics
+        msgs = [(c.topic, m.log_time, m.publish_time, m.data)
+                for _, c, m in reader.iter_messages(log_time_order=False)]
+    log_times = [lt for _, lt, _, _ in msgs]
+    assert (stats.message_start_time, stats.message_end_time) == (min(log_times),
+                                                                  max(log_times))
+    assert start == min(log_times) and duration == max(log_times) - min(log_times)
+    assert start == first, (start, first)  # not 0: nothing is logged before the first /clock
+    assert abs(duration - (last - first)) <= DT_NS, duration  # not 10^5 s
+    counts = Counter(t for t, *_ in msgs)
+    assert all(counts[t] == n for t in FIELDS if t != '/reference')
+    assert counts['/reference'] == n + 1 and counts['/clock'] == n
+    early = [m for m in msgs if m[0] == '/diagnostics' and b'before clock' in m[3]]
+    assert len(early) == 3 and all(lt == first for _, lt, _, _ in early)  # kept, at T0
+    bad = [m for m in msgs if m[2] == sample_time_ns(n // 2, t0_s) + BAD_STAMP_NS]
+    assert len(bad) == 1 and first <= bad[0][1] <= last  # recorded, but its stamp not trusted
 
 
 def test_missing_output_dir_is_a_clear_error():

@@ -13,7 +13,7 @@ import subprocess
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 import pytest
-from recording_fixtures import run_publisher, start_recorder, wait_ready
+from recording_fixtures import ros_executable, run_publisher, start_recorder, wait_ready
 from rosbags.rosbag2 import Reader
 import yaml
 
@@ -85,3 +85,19 @@ def test_disk_full_is_one_line_exit_6_and_a_readable_bag(tiny_disk: Path):
     # the disk was used: at most the reserve's margin is left over
     st = os.statvfs(tiny_disk)
     assert st.f_bavail * st.f_frsize < 64 * 1024
+
+
+def test_no_space_to_start_is_one_line_and_exit_6(tiny_disk: Path):
+    with open(tiny_disk / 'filler', 'wb', buffering=0) as f:  # fill the disk
+        try:
+            while True:
+                f.write(b'\0' * 4096)
+        except OSError:
+            pass
+    out = subprocess.run([ros_executable('cg_bringup', 'recorder'), '--ros-args', '-p',
+                          f'output_dir:={tiny_disk / "bag"}'], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == EXIT_DISK_FULL, out.stderr
+    assert f'recorder: no space left on {tiny_disk} to start the bag bag' in out.stderr
+    assert 'Traceback' not in out.stderr and 'Errno' not in out.stderr
+    assert not (tiny_disk / 'bag').exists()

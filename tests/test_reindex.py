@@ -30,6 +30,7 @@ from rosbags.typesys import Stores, get_typestore
 import yaml
 
 from cg_bringup.bag_reader import BagError
+from cg_bringup.bag_writer import RESERVE_NAME
 from cg_bringup.reindex import reindex_bag, ReindexError
 from cg_plant.interfaces import FIELDS
 
@@ -131,6 +132,7 @@ def killed(tmp_path_factory):
             pub.communicate(timeout=30)
     assert rec.returncode == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()
+    assert (bag / RESERVE_NAME).is_file()  # left by the killed recorder
     return bag
 
 
@@ -188,6 +190,8 @@ def test_reindex_recovers_every_message_of_the_complete_chunks(killed, tmp_path)
     assert len(out.stdout.splitlines()) == 1
     assert f'recovered {len(want)} messages' in out.stdout
     assert (bag / (path.name + '.orig')).read_bytes() == before  # the original is kept
+    assert sorted(p.name for p in bag.iterdir()) == [path.name, path.name + '.orig',
+                                                     'metadata.yaml']  # no reserve file left
 
     # mcap's indexed reader (summary + chunk indexes on a seekable file)
     with open(path, 'rb') as f:

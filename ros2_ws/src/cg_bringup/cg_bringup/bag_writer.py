@@ -166,6 +166,10 @@ class _Times:
         self.count += 1
 
 
+def _qos_dict(qos: OfferedQos | Mapping[str, Any]) -> dict[str, Any]:
+    return qos.as_yaml_dict() if isinstance(qos, OfferedQos) else dict(qos)
+
+
 def bag_metadata(*, file_name: str, topics: list[dict[str, Any]], start_ns: int,
                  duration_ns: int, message_count: int, custom_data: dict[str, str],
                  ros_distro: str) -> dict[str, Any]:
@@ -197,10 +201,6 @@ def bag_metadata(*, file_name: str, topics: list[dict[str, Any]], start_ns: int,
         'custom_data': dict(custom_data),
         'ros_distro': ros_distro,
     }
-
-
-def _qos_dict(qos: OfferedQos | Mapping[str, Any]) -> dict[str, Any]:
-    return qos.as_yaml_dict() if isinstance(qos, OfferedQos) else dict(qos)
 
 
 class _UnbufferedSink:
@@ -290,7 +290,10 @@ class BagWriter:
         #: After a failure: the ``reindex.ReindexResult`` of finishing the file in place.
         self.salvage = None
         self.closed = False
-        self.bag_dir.mkdir(parents=True)
+        try:
+            self.bag_dir.mkdir(parents=True)
+        except OSError as err:
+            raise self._start_error(err) from None
         try:
             self._sink = _UnbufferedSink(self.path)
             self._writer = Writer(self._sink, chunk_size=int(self.chunk_size),
@@ -301,10 +304,13 @@ class BagWriter:
             self._grow_reserve()
         except OSError as err:
             self._abandon()
-            if is_disk_full(err):
-                raise BagDiskFullError(f'no space left on {self.bag_dir.parent} to start the '
-                                       f'bag {self.bag_dir.name}') from None
-            raise BagWriterError(f'cannot write {self.path}: {err.strerror or err}') from None
+            raise self._start_error(err) from None
+
+    def _start_error(self, err: OSError) -> BagWriterError:
+        if is_disk_full(err):
+            return BagDiskFullError(f'no space left on {self.bag_dir.parent} to start the bag '
+                                    f'{self.bag_dir.name}')
+        return BagWriterError(f'cannot create the bag {self.bag_dir}: {err.strerror or err}')
 
     def _abandon(self) -> None:
         """Remove what a failed start created (the directory is new, nothing is recorded)."""

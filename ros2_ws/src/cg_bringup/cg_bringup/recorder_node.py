@@ -24,20 +24,21 @@ much), ``queue_depth`` (10000: reader history per topic), ``status_period_s`` (1
 Each message: log time = receive time on the node clock, publish time = its header / leading
 Time stamp when the type has one, else the receive time. With use_sim_time the log time is
 simulation time, as ``ros2 bag record --use-sim-time`` writes it: the newest /clock taken (the
-node clock trails the messages this node takes directly); messages that arrive before the first
+node clock trails the messages this node takes directly). Messages that arrive before the first
 /clock are held and logged at its time (rosbag2 does not record them at all; at most
-``queue_depth`` are held, then logged at the node clock, 0); a graph sample's own stamp is
-used when it is ahead of that clock by at most one clock step (the sample of the step in
-progress), after the queued /clock messages were taken; a stamp further ahead (a bad or
-wall-clock stamp) is not trusted. So metadata.yaml's starting_time and duration are the
-simulated span of the recording.
+``queue_depth`` are held, then logged at the node clock, 0). A graph sample stamped ahead of
+that clock is logged at its stamp if the stamp continues its topic (at most
+``MAX_STAMP_JUMP_NS`` after the topic's previous logged stamp, or the clock): its /clock may be
+queued or still in flight, discovery may match /clock after the data topics, the reference
+publishes one step ahead. A stamp that jumps further (a bad or wall-clock stamp) is not
+trusted. So metadata.yaml's starting_time and duration are the simulated span of the recording.
 Subscriptions request the QoS the publishers offer (reliable unless a publisher offers best
 effort; transient local if all do), as rosbag2 does; before a publisher exists, what the graph's
-publishers offer (``cg_plant.interfaces.QOS``: transient local for the data topics, so samples
-sent before discovery matched the recorder still arrive). The channel records the offers seen
-when the first message arrived. Once every subscription exists the node publishes a
-DiagnosticStatus ``recorder`` with message ``ready`` on /diagnostics, then its counts every
-status period.
+publishers offer (``cg_plant.interfaces.QOS``; a transient-local request also gets the samples
+sent before discovery matched the recorder); a request a publisher cannot match (transient local
+against a volatile publisher) is replaced. The channel records the offers seen when the first
+message arrived. Once every subscription exists the node publishes a DiagnosticStatus
+``recorder`` with message ``ready`` on /diagnostics, then its counts every status period.
 SIGINT / SIGTERM: take what is still queued, then write the summary and metadata.yaml.
 
 Disk full: one line ``no space left on <bag dir> after N messages``, recording stops, the bag is
@@ -70,7 +71,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_DISK_FULL', 'EXIT_WRITE_ERROR', 'EXTRA_TOPICS',
-           'Recorder', 'SIM_STAMPED', 'default_topics', 'main', 'message_class']
+           'MAX_STAMP_JUMP_NS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main',
+           'message_class']
 
 #: Exit code: bad parameters, or the bag directory exists already.
 EXIT_BAD_PARAMETERS = 2
@@ -92,6 +94,10 @@ EXTRA_TOPICS = {'/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
 
 #: Topics whose stamps are simulation time t_k in the graph.
 SIM_STAMPED = frozenset(FIELDS) | {'/clock'}
+#: use_sim_time: a graph sample stamped ahead of the newest /clock is logged at its stamp if that
+#: is at most this far (ns of simulated time) after its topic's previous logged stamp (or the
+#: clock); else at the clock.
+MAX_STAMP_JUMP_NS = 1_000_000_000
 
 
 def default_topics() -> dict[str, str]:
@@ -159,10 +165,10 @@ class Recorder(Node):
         self._received = 0  # messages the executor delivered (the rest are taken by poll)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._sim_now = 0
-        self._clock_step = 0
         # use_sim_time: messages received before the first /clock, logged at its time
         self._awaiting_clock = self._sim_time and '/clock' in self._wanted
         self._held: list[tuple[str, bytes, int | None]] = []
+        self._last_stamp: dict[str, int] = {}  # per graph topic: the newest stamp logged as such
         #: The write error that stopped the recording (BagDiskFullError when the disk is full).
         self.stop_reason: BagWriterError | None = None
         self._requested: dict[str, tuple[ReliabilityPolicy, DurabilityPolicy]] = {}
@@ -304,22 +310,21 @@ class Recorder(Node):
         Log time (simulation time) of a message with ``stamp`` received at node time ``now_ns``.
 
         The node clock follows /clock through the executor, behind the messages this node takes
-        directly: the newest /clock taken here is "now". A graph sample stamped ahead of it by
-        at most one clock step is the sample of the step in progress (its /clock may still be
-        queued): logged at its stamp. Further ahead: the queued /clock messages are taken first;
-        a stamp still ahead is not trusted (a bad stamp, a wall-clock stamp).
+        directly: the newest /clock taken here is "now". A graph sample stamped ahead of it is
+        logged at its stamp if the stamp continues its topic: at most ``MAX_STAMP_JUMP_NS``
+        after the topic's previous logged stamp or "now" (its /clock is queued or in flight, or
+        /clock was matched late); else at "now" (a bad stamp, a wall-clock stamp). (Taking the
+        queued /clock here, inside another subscription's take, stalled the /clock and
+        /plant/state subscriptions for the rest of a graph run in 2 of 6 runs: not done.)
         """
         if topic == '/clock' and stamp is not None:
-            if stamp > self._sim_now:
-                self._clock_step = stamp - self._sim_now
             self._sim_now = max(self._sim_now, stamp)
         now = max(now_ns, self._sim_now)
-        if stamp is not None and topic in SIM_STAMPED and stamp > now:
-            if stamp > now + self._clock_step and '/clock' in self._subs:
-                self._take('/clock', self._BATCH)
-                now = max(now, self._sim_now)
-            if stamp <= now + self._clock_step:
-                now = stamp
+        if stamp is None or topic not in SIM_STAMPED or stamp <= now:
+            return now
+        if stamp <= max(now, self._last_stamp.get(topic, now)) + MAX_STAMP_JUMP_NS:
+            self._last_stamp[topic] = stamp
+            return stamp
         return now
 
     def _hold(self, topic: str, data: bytes, stamp: int | None, now_ns: int) -> None:
@@ -339,12 +344,14 @@ class Recorder(Node):
         self._release_held(self._sim_now)
 
     def _release_held(self, log_ns: int) -> None:
+        """Write the held messages as received at ``log_ns`` (``_sim_log_time``)."""
         held, self._held = self._held, []
         for topic, data, stamp in held:
-            self._writer.write(topic, data, log_ns, log_ns if stamp is None else stamp)
+            t = self._sim_log_time(topic, stamp, log_ns)
+            self._writer.write(topic, data, t, t if stamp is None else stamp)
 
     def _write_failed(self, err: BagWriterError) -> None:
-        """A write failed: stop recording (the main loop ends, ``close`` finishes the bag)."""
+        """Stop recording after a failed write (the main loop ends, ``close`` finishes the bag)."""
         if err is not self._writer.failed:
             raise err
         if self.stop_reason is None:

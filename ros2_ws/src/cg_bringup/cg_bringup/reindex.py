@@ -55,7 +55,7 @@ from cg_bringup.bag_writer import (bag_metadata, dump_metadata, METADATA_RECORD,
 from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd,
-                          Footer, Header, Message, Metadata, MetadataIndex, MessageIndex,
+                          Footer, Header, Message, MessageIndex, Metadata, MetadataIndex,
                           Schema, Statistics, SummaryOffset)
 import yaml
 
@@ -357,7 +357,7 @@ def _times(scan: _Scan) -> tuple[int, int]:
 
 def _info(scan: _Scan, custom_data: dict[str, str] | None,
           ros_distro: str | None) -> dict[str, Any]:
-    """The metadata.yaml mapping of what the scan kept (``bag_writer.bag_metadata``)."""
+    """Return the metadata.yaml mapping of what the scan kept (``bag_writer.bag_metadata``)."""
     rec = scan.recording or {}
     if custom_data is None:
         custom_data = _yaml_mapping(rec.get('custom_data', ''))
@@ -663,7 +663,7 @@ def _pieces(records: list[Any]) -> Iterator[list[Any]]:
 
 
 def _build_chunk(records: list[Any], compression: str, offset: int) -> tuple[bytes, _Chunk]:
-    """A chunk record of ``records`` + its message indexes, to be written at ``offset``."""
+    """Build a chunk record of ``records`` + its message indexes, to be written at ``offset``."""
     rb = RecordBuilder()
     counts: dict[int, int] = {}
     entries: dict[int, list[tuple[int, int]]] = {}
@@ -716,4 +716,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == '__main__':
     sys.exit(main())
-
