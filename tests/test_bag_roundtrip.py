@@ -88,8 +88,11 @@ def test_layout_is_rosbag2s(bag):
             assert schema.encoding == 'ros2msg'
             assert schema.data.decode() == message_definition(schema.name)[1]
         records = list(reader.iter_metadata())
-    assert [r.name for r in records] == ['rosbag2']
-    assert yaml.safe_load(records[0].metadata['serialized_metadata']) == meta
+    # rosbag2 reads the 'rosbag2' record; 'cg_bringup.recording' (written first: custom data,
+    # distro) lets reindex rebuild metadata.yaml of a bag that was never closed
+    assert [r.name for r in records] == ['cg_bringup.recording', 'rosbag2']
+    assert yaml.safe_load(records[1].metadata['serialized_metadata']) == meta
+    assert yaml.safe_load(records[0].metadata['custom_data']) == meta['custom_data']
 
 
 def test_rosbags_reads_every_message(bag):

@@ -281,9 +281,10 @@ class BagWriter:
         self._times = _Times()
         self._chunks = 0
         self._reserved = 0
-        # Schema / Channel / Message records not yet in a finished chunk (one chunk at most):
-        # written by close() after a failure, as far as they fit.
-        self._pending: list[Schema | Channel | Message] = []
+        # Schema / Channel records and messages (channel id, log ns, publish ns, data) not yet
+        # in a finished chunk (one chunk at most): written by close() after a failure, as far as
+        # they fit.
+        self._pending: list[Schema | Channel | tuple[int, int, int, bytes]] = []
         self._custom = {'recorder': 'cg_bringup', **self.custom_data}
         #: Set once a write failed (BagDiskFullError or BagWriterError); writing stopped.
         self.failed: BagWriterError | None = None
@@ -388,20 +389,30 @@ class BagWriter:
         t = self._topics.get(topic)
         if t is None:
             raise BagWriterError(f'topic {topic!r} was not added; known: {sorted(self._topics)}')
-        self._check_writable()
-        message = Message(channel_id=t.channel_id, log_time=int(log_time_ns), data=data,
-                          publish_time=int(publish_time_ns), sequence=0)
+        if self.failed is not None or self.closed:
+            self._check_writable()
+        log_ns, pub_ns = int(log_time_ns), int(publish_time_ns)
+        # the hot path of _call, inlined; a message is pending as a tuple until on disk
+        self._pending.append((t.channel_id, log_ns, pub_ns, data))
         t.count += 1
-        self._times.add(int(log_time_ns))
-        self._call(self._writer.add_message, message, t.channel_id, log_time=int(log_time_ns),
-                   data=data, publish_time=int(publish_time_ns), sequence=0)
+        self._times.add(log_ns)
+        sink = self._sink
+        before = sink._pos
+        try:
+            self._writer.add_message(t.channel_id, log_time=log_ns, data=data,
+                                     publish_time=pub_ns, sequence=0)
+        except OSError as err:
+            self._fail(err)
+        if sink._pos != before:  # a chunk was finished
+            self._pending.clear()
+            self._chunk_done()
 
     def flush(self) -> None:
         """Finish the chunk in progress and hand it to the OS (no fsync)."""
         self._check_writable()
         self._call(self._writer.flush, None)
 
-    def _call(self, method: Any, record: Schema | Channel | Message | None, *args: Any,
+    def _call(self, method: Any, record: Schema | Channel | None, *args: Any,
               **kwargs: Any) -> Any:
         """
         Call a ``Writer`` method that adds ``record`` (kept pending until a chunk is on disk).
@@ -532,8 +543,10 @@ class BagWriter:
             pass
         self.reserve_path.unlink(missing_ok=True)
         try:
+            pending = [Message(channel_id=r[0], log_time=r[1], data=r[3], publish_time=r[2],
+                               sequence=0) if isinstance(r, tuple) else r for r in self._pending]
             self.salvage = finish_in_place(self.path, custom_data=self._custom,
-                                           ros_distro=self.ros_distro, pending=self._pending,
+                                           ros_distro=self.ros_distro, pending=pending,
                                            compression=self.compression)
         except (OSError, ReindexError) as err:
             raise BagWriterError(f'{self.failed}; the bag could not be finished either '
