@@ -138,9 +138,9 @@ def killed(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def closed(tmp_path_factory):
-    """A bag the recorder closed cleanly (SIGINT)."""
+    """A bag the recorder closed cleanly (SIGINT), of several chunks."""
     bag = tmp_path_factory.mktemp('closed') / 'bag'
-    rec = start_recorder(bag)
+    rec = start_recorder(bag, '-p', 'flush_period_s:=0.2')  # several chunks
     try:
         wait_ready()
         pub = run_publisher(1000, RATE_HZ)
@@ -315,6 +315,44 @@ def test_only_a_missing_metadata_yaml_is_written(closed, tmp_path):
     assert 'wrote the missing metadata.yaml' in out.stdout
     assert (bag / 'metadata.yaml').read_text() == meta_text
     assert path.stat().st_mtime_ns == stat.st_mtime_ns
+
+
+@pytest.mark.parametrize('corruption', ['chunk_data', 'chunk_time', 'chunk_opcode',
+                                        'message_index'])
+def test_a_corrupt_chunk_ends_what_is_kept(closed, tmp_path, corruption):
+    """
+    A bad byte in chunk 2 (its data: CRC; its time fields or opcode; its index) ends the bag.
+
+    What comes before is kept and read alike by every reader; nothing after is trusted.
+    """
+    bag = _copy(closed, tmp_path)
+    path = _mcap(bag)
+    (bag / 'metadata.yaml').unlink()
+    records = _records(path)
+    chunks = [(off, length) for op, off, length in records if op == 0x06]
+    assert len(chunks) >= 3
+    c2, c2_len = chunks[1]
+    with open(path, 'r+b') as f:
+        f.truncate(chunks[-1][0])  # no summary: a killed bag
+        at = {'chunk_data': c2 + c2_len - 50, 'chunk_time': c2 + 9, 'chunk_opcode': c2,
+              'message_index': c2 + c2_len + 9 + 2 + 4 + 3}[corruption]
+        f.seek(at)
+        byte = f.read(1)[0]
+        f.seek(at)
+        f.write(bytes([byte ^ (0x0D if corruption == 'chunk_opcode' else 0x55)]))
+    first_group_end = max(off + length for _, off, length in records if off < c2)
+    result = reindex_bag(bag)
+    with open(path, 'rb') as f:
+        got = [(c.topic, m.log_time) for _, c, m in make_reader(f).iter_messages()]
+    with Reader(bag) as r:
+        assert sum(1 for _ in r.messages()) == len(got) == result.messages > 0
+    if corruption == 'message_index':  # chunk 2 is kept; its indexes are rebuilt
+        assert result.chunks == 2
+        assert result.bytes_dropped == chunks[-1][0] - (c2 + c2_len)
+    else:
+        assert result.chunks == 1
+        assert result.bytes_dropped == chunks[-1][0] - first_group_end
+    _check_indexes(path)
 
 
 @pytest.mark.parametrize('case, message', [

@@ -53,6 +53,7 @@ from cg_bringup.bag_reader import BagError
 from cg_bringup.bag_writer import (bag_metadata, dump_metadata, METADATA_RECORD,
                                    RECORDING_RECORD, RESERVE_NAME, write_metadata_yaml)
 from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd,
                           Footer, Header, Message, MessageIndex, Metadata, MetadataIndex,
@@ -69,6 +70,9 @@ ORIG_SUFFIX = '.orig'
 _MAGIC = b'\x89MCAP0\r\n'
 _RECORD_HEAD = struct.Struct('<BQ')
 _MESSAGE_HEAD = struct.Struct('<HIQ')  # channel id, sequence, log time
+#: Records of the data section.
+_DATA = frozenset({Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK,
+                   Opcode.MESSAGE_INDEX, Opcode.ATTACHMENT, Opcode.METADATA})
 #: Records that belong to the summary (or end the data section): the scan stops before them.
 _SUMMARY = frozenset({Opcode.DATA_END, Opcode.FOOTER, Opcode.CHUNK_INDEX,
                       Opcode.ATTACHMENT_INDEX, Opcode.METADATA_INDEX, Opcode.STATISTICS,
@@ -186,7 +190,7 @@ def _decompress(chunk: Chunk) -> bytes:
 
 def _read_chunk(offset: int, body: bytes, keep_entries: bool) -> _Chunk:
     """Parse and check one chunk record body; ValueError if it is corrupt."""
-    record = Chunk.read(ReadDataStream(BytesIO(body)))
+    record = _read_body(Chunk, body)
     try:
         data = _decompress(record)
     except Exception as err:  # noqa: BLE001 - zstd / lz4 errors have no common base
@@ -199,6 +203,7 @@ def _read_chunk(offset: int, body: bytes, keep_entries: bool) -> _Chunk:
     counts: dict[int, int] = {}
     entries: dict[int, list[tuple[int, int]]] = {}
     schemas, channels = [], []
+    times: list[int] = []
     off, end = 0, len(data)
     while off < end:
         if off + 9 > end:
@@ -209,20 +214,30 @@ def _read_chunk(offset: int, body: bytes, keep_entries: bool) -> _Chunk:
         if opcode == Opcode.MESSAGE:
             channel, _, log_time = _MESSAGE_HEAD.unpack_from(data, off + 9)
             counts[channel] = counts.get(channel, 0) + 1
+            times.append(log_time)
             if keep_entries:
                 entries.setdefault(channel, []).append((log_time, off))
         elif opcode == Opcode.SCHEMA:
-            schemas.append(Schema.read(ReadDataStream(BytesIO(data[off + 9:off + 9 + length]))))
+            schemas.append(_read_body(Schema, data[off + 9:off + 9 + length]))
         elif opcode == Opcode.CHANNEL:
-            channels.append(Channel.read(ReadDataStream(BytesIO(data[off + 9:off + 9 + length]))))
+            channels.append(_read_body(Channel, data[off + 9:off + 9 + length]))
         off += 9 + length
+    if times and (min(times), max(times)) != (record.message_start_time,
+                                              record.message_end_time):
+        raise ValueError('its message times differ from its header')
     return _Chunk(offset, 9 + len(body), record.message_start_time, record.message_end_time,
                   record.compression, len(record.data), record.uncompressed_size, counts,
                   entries if keep_entries else None, schemas, channels)
 
 
 def _read_body(record_type: type, body: bytes) -> Any:
-    return record_type.read(ReadDataStream(BytesIO(body)))
+    """Parse a record body; ValueError unless it writes back to exactly the same bytes."""
+    rec = record_type.read(ReadDataStream(BytesIO(body)))
+    out = RecordBuilder()
+    rec.write(out)
+    if out.end()[9:] != body:
+        raise ValueError(f'malformed {record_type.__name__} record')
+    return rec
 
 
 def _scan(path: Path, *, in_place: bool = False) -> _Scan:
@@ -242,6 +257,8 @@ def _scan(path: Path, *, in_place: bool = False) -> _Scan:
         pos = 8
         last: _Chunk | None = None
         closing = (-1, -1)
+        known_channels: dict[int, int] = {}  # channel id -> schema id
+        known_schemas: set[int] = set()
         while True:
             head = f.read(9)
             if len(head) < 9:
@@ -260,53 +277,81 @@ def _scan(path: Path, *, in_place: bool = False) -> _Scan:
                 break
             body = f.read(length)
             end = pos + 9 + length
-            if opcode == Opcode.MESSAGE_INDEX and last is not None and last.index_end == pos:
-                channel = struct.unpack_from('<H', body)[0]
-                last.index_offsets[channel] = pos
-                last.index_end = end
-            elif opcode == Opcode.HEADER:
-                scan.profile = _read_body(Header, body).profile
-                if scan.profile != 'ros2':
-                    raise ReindexError(f'{path}: MCAP profile {scan.profile!r}, expected '
-                                       "'ros2' (not a rosbag2 bag)")
-            elif opcode == Opcode.CHUNK:
-                try:
-                    last = _read_chunk(pos, body, keep_entries=True)
-                except (ValueError, struct.error, EOFError) as err:
-                    scan.stopped = f'a corrupt chunk at byte {pos} ({err})'
-                    break
-                last.index_end = end
-                if scan.chunks:
-                    scan.chunks[-1].entries = None  # only the last chunk may need new indexes
-                scan.chunks.append(last)
-            elif opcode == Opcode.METADATA:
-                meta = _read_body(Metadata, body)
-                if meta.name == METADATA_RECORD:
-                    # written by close(), after the last chunk (before the last one by older
-                    # writers): a new one is written; an earlier one stays unindexed
-                    scan.closing = meta.metadata
-                    closing = (pos, end)
-                else:
-                    if meta.name == RECORDING_RECORD:
-                        scan.recording = meta.metadata
-                    scan.metadata_indexes.append(MetadataIndex(offset=pos, length=9 + length,
-                                                               name=meta.name))
-            elif opcode == Opcode.ATTACHMENT:
-                att = _read_body(Attachment, body)
-                scan.attachment_indexes.append(AttachmentIndex(
-                    offset=pos, length=9 + length, log_time=att.log_time,
-                    create_time=att.create_time, data_size=len(att.data), name=att.name,
-                    media_type=att.media_type))
-            elif opcode == Opcode.MESSAGE:
-                raise ReindexError(f'{path}: messages outside chunks (an unchunked MCAP); this '
-                                   'tool reindexes chunked files as rosbag2 and the recorder '
-                                   'write them')
-            elif opcode == Opcode.SCHEMA:
-                s = _read_body(Schema, body)
-                scan.schemas[s.id] = s
-            elif opcode == Opcode.CHANNEL:
-                c = _read_body(Channel, body)
-                scan.channels[c.id] = c
+            try:
+                if opcode == Opcode.MESSAGE_INDEX and last is not None and last.index_end == pos:
+                    index = _read_body(MessageIndex, body)
+                    if (last.entries or {}).get(index.channel_id) != index.records:
+                        raise ValueError('a message index that does not match its chunk')
+                    last.index_offsets[index.channel_id] = pos
+                    last.index_end = end
+                elif opcode == Opcode.MESSAGE_INDEX:
+                    raise ValueError('a message index that does not follow its chunk')
+                elif opcode == Opcode.HEADER:
+                    if pos != 8:
+                        raise ValueError('a second header')
+                    scan.profile = _read_body(Header, body).profile
+                    if scan.profile != 'ros2':
+                        raise ReindexError(f'{path}: MCAP profile {scan.profile!r}, expected '
+                                           "'ros2' (not a rosbag2 bag)")
+                elif opcode == Opcode.CHUNK:
+                    try:
+                        last = _read_chunk(pos, body, keep_entries=True)
+                    except (McapError, ValueError, struct.error, EOFError, OverflowError,
+                            MemoryError) as err:
+                        scan.stopped = f'a corrupt chunk at byte {pos} ({err})'
+                        break
+                    for ch in last.channels:
+                        known_channels[ch.id] = ch.schema_id
+                    known_schemas.update(s.id for s in last.schemas)
+                    if not set(last.counts) <= set(known_channels) or \
+                            not set(known_channels.values()) <= known_schemas | {0}:
+                        scan.stopped = f'a chunk at byte {pos} with unknown channels or schemas'
+                        break
+                    last.index_end = end
+                    if scan.chunks:
+                        scan.chunks[-1].entries = None  # only the last chunk may need new indexes
+                    scan.chunks.append(last)
+                elif opcode == Opcode.METADATA:
+                    meta = _read_body(Metadata, body)
+                    if meta.name == METADATA_RECORD:
+                        # written by close(), after the last chunk (before the last one by older
+                        # writers): a new one is written; an earlier one stays unindexed
+                        scan.closing = meta.metadata
+                        closing = (pos, end)
+                    else:
+                        if meta.name == RECORDING_RECORD:
+                            scan.recording = meta.metadata
+                        scan.metadata_indexes.append(MetadataIndex(offset=pos, length=9 + length,
+                                                                   name=meta.name))
+                elif opcode == Opcode.ATTACHMENT:
+                    att = _read_body(Attachment, body)
+                    scan.attachment_indexes.append(AttachmentIndex(
+                        offset=pos, length=9 + length, log_time=att.log_time,
+                        create_time=att.create_time, data_size=len(att.data), name=att.name,
+                        media_type=att.media_type))
+                elif opcode == Opcode.MESSAGE:
+                    raise ReindexError(f'{path}: messages outside chunks (an unchunked '
+                                       'MCAP); this tool reindexes chunked files, as rosbag2 '
+                                       'and the recorder write them')
+                elif opcode == Opcode.SCHEMA:
+                    s = _read_body(Schema, body)
+                    scan.schemas[s.id] = s
+                    known_schemas.add(s.id)
+                elif opcode == Opcode.CHANNEL:
+                    c = _read_body(Channel, body)
+                    scan.channels[c.id] = c
+                    known_channels[c.id] = c.schema_id
+                elif opcode not in _DATA and opcode < 0x80:  # 0x80-0xff: private records
+                    raise ValueError(f'opcode {opcode:#x} has no place in the data section')
+            except ReindexError:
+                raise
+            except (McapError, ValueError, struct.error, EOFError, KeyError, IndexError,
+                    OverflowError, MemoryError) as err:
+                if opcode == Opcode.HEADER:
+                    raise ReindexError(f'{path}: not an MCAP file (malformed header: '
+                                       f'{err})') from None
+                scan.stopped = f'a malformed record at byte {pos} ({type(err).__name__})'
+                break
             pos = end
             scan.cut = pos
     if not scan.profile:
