@@ -166,6 +166,18 @@ class _Times:
         self.count += 1
 
 
+def _allocate(fd: int, start: int, end: int) -> None:
+    """Give the file ``fd`` real blocks for bytes [start, end) (not a sparse hole)."""
+    if hasattr(os, 'posix_fallocate'):
+        os.posix_fallocate(fd, start, end - start)
+        return
+    os.lseek(fd, start, os.SEEK_SET)
+    block = bytes(64 * 1024)
+    left = end - start
+    while left > 0:
+        left -= os.write(fd, block[:min(left, len(block))])
+
+
 def _qos_dict(qos: OfferedQos | Mapping[str, Any]) -> dict[str, Any]:
     return qos.as_yaml_dict() if isinstance(qos, OfferedQos) else dict(qos)
 
@@ -455,14 +467,22 @@ class BagWriter:
         return -(-want // RESERVE_STEP) * RESERVE_STEP
 
     def _grow_reserve(self) -> None:
+        """Allocate the reserve file up to ``reserve_bytes()``; OSError if the disk is full."""
         want = self.reserve_bytes()
-        if want <= self._reserved:
+        if self._reserved < 0 or want <= self._reserved:
             return
-        fd = os.open(self.reserve_path, os.O_WRONLY | os.O_CREAT, 0o644)
         try:
-            os.posix_fallocate(fd, 0, want)
-        finally:
-            os.close(fd)
+            fd = os.open(self.reserve_path, os.O_WRONLY | os.O_CREAT, 0o644)
+            try:
+                _allocate(fd, self._reserved, want)
+            finally:
+                os.close(fd)
+        except OSError as err:
+            if is_disk_full(err):
+                raise
+            self._reserved = -1  # the file system cannot allocate: record without a reserve
+            self.reserve_path.unlink(missing_ok=True)
+            return
         self._reserved = want
 
     def _grow_reserve_or_fail(self) -> None:
