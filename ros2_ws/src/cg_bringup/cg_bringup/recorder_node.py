@@ -141,6 +141,8 @@ class Recorder(Node):
 
     #: Messages taken per callback at most (then the executor serves the other topics).
     _BATCH = 200
+    #: Messages taken per topic and round in ``poll``.
+    _ROUND = 10
 
     def __init__(self) -> None:
         super().__init__('recorder')
@@ -365,13 +367,14 @@ class Recorder(Node):
         except BagWriterError as err:
             self._write_failed(err)
 
-    def _take(self, topic: str, limit: int) -> int:
+    def _take(self, topic: str, limit: int, now_ns: int | None = None) -> int:
         """Take up to ``limit`` queued messages of ``topic`` without the executor; return count."""
         sub = self._subs[topic]
         n = 0
         # One clock reading per batch: the messages taken together were all in by then (the
         # reading costs about as much as writing a message).
-        now_ns = self._clock.now().nanoseconds
+        if now_ns is None:
+            now_ns = self._clock.now().nanoseconds
         with sub.handle:
             while n < limit:
                 taken = sub.handle.take_message(sub.msg_type, True)
@@ -390,9 +393,17 @@ class Recorder(Node):
         """
         t0 = time.perf_counter()
         # /clock first: a sample's messages follow its /clock, so their log time is not older
-        # than their stamp.
+        # than their stamp. In rounds of a few messages per topic: when the recorder is behind,
+        # taking all queued /clock first would date every queued sample at the newest /clock
+        # (200 samples late, 2 s at dt = 10 ms).
         topics = sorted(self._subs, key=lambda t: t != '/clock')
-        n = sum(self._take(topic, limit) for topic in topics)
+        n = 0
+        for _ in range(max(1, limit // self._ROUND)):
+            now_ns = self._clock.now().nanoseconds
+            got = sum(self._take(topic, self._ROUND, now_ns) for topic in topics)
+            n += got
+            if got < self._ROUND:
+                break
         if n:
             self._busy_s += time.perf_counter() - t0
         return n
