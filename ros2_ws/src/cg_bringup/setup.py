@@ -41,6 +41,7 @@ setup(
             'reference_node = cg_plant.entry:reference_node',
             'supervisor = cg_plant.entry:supervisor',
             'recorder = cg_plant.entry:recorder',
+            'reindex = cg_plant.entry:reindex',
             'replay = cg_plant.entry:replay',
             'analyse = cg_plant.entry:analyse',
             'study = cg_plant.entry:study',

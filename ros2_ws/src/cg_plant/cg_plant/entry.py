@@ -26,7 +26,7 @@ and between spins; a signal before the node's ``main`` ran ends the process at o
 ``main`` returned, both signals are ignored (the process is exiting). A node ended by a signal
 exits 0; a node that ended the run itself keeps its own code (plant: 3, 4; bad parameters: 2).
 
-A tool (supervisor, replay, analyse, study, demo, paper_repro) keeps Ctrl-C as
+A tool (supervisor, reindex, replay, analyse, study, demo, paper_repro) keeps Ctrl-C as
 KeyboardInterrupt, so a long computation stays interruptible; ``run_tool(target)`` turns an
 interrupt that reaches it into one line and exit code 130 (128 + SIGINT) instead of a traceback,
 also one during the tool's imports. SIGTERM keeps its default action for the tools (the
@@ -158,6 +158,7 @@ baseline_node = _node('cg_baseline.baseline_node:main')
 mrac_node = _node('cg_mrac.mrac_node:main')
 reference_node = _node('cg_bringup.reference_node:main')
 recorder = _node('cg_bringup.recorder_node:main')
+reindex = _tool('cg_bringup.reindex:main')
 replay = _tool('cg_bringup.replay_node:main')
 supervisor = _tool('cg_bringup.supervisor:main')
 analyse = _tool('cg_bringup.analyse:main')
