@@ -22,6 +22,12 @@ its last complete chunk) and returns a ``BagRun``: the ``SimResult`` built from 
 cleanly or not, messages per topic, missing samples) and the parameters the nodes declared (from
 /parameter_events).
 
+Only the samples of the bag's own graph are kept: its run id is the ``header.frame_id`` of the
+first /plant/state message, and a sample on any graph topic whose frame_id differs (another graph
+on the same ROS domain) is left out, counted in ``BagRun.foreign_samples`` and named in a notice.
+Bags recorded before run ids existed have an empty frame_id: every sample is kept. The
+/plant/applied ``mrac_ok`` flag of every row is in ``BagRun.mrac_ok`` (MRAC fallback intervals).
+
 The graph's JointState named vectors are decoded by ``decode_joint_state``, a direct CDR reader
 (~10x faster than a generic decoder, which matters at 10^6 messages per run); the tests check it
 against rosbags and mcap_ros2 on every message. Problems raise ``BagError`` naming the file.
@@ -31,18 +37,29 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 import struct
-from typing import Any
+from typing import Any, Iterator
 
 from cg_bringup.simulator import SimResult
 from cg_plant.interfaces import FIELDS
 import numpy as np
 import yaml
 
-__all__ = ['BagError', 'BagInfo', 'BagRun', 'decode_joint_state', 'find_mcap', 'read_bag']
+__all__ = ['BagError', 'BagInfo', 'BagRun', 'ChannelInfo', 'decode_joint_state', 'find_mcap',
+           'frame_id_of', 'iter_mcap', 'read_bag']
 
 
 class BagError(ValueError):
     """A bag that cannot be read: names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class ChannelInfo:
+    """One MCAP channel: topic, type name, channel metadata and the schema's definition text."""
+
+    topic: str
+    type_name: str
+    metadata: dict[str, str]
+    schema_text: str
 
 
 @dataclass
@@ -63,16 +80,30 @@ class BagInfo:
     missing: dict[str, int] = field(default_factory=dict)
     notices: list[str] = field(default_factory=list)
     message_count: int = 0
+    channels: dict[str, ChannelInfo] = field(default_factory=dict)
 
 
 @dataclass
 class BagRun:
-    """A bag as run data: ``result`` (SimResult), ``info`` and the declared ``params``."""
+    """
+    A bag as run data: ``result`` (SimResult), ``info`` and the declared ``params``.
+
+    run_id : the ``header.frame_id`` of the bag's first /plant/state message (its graph's run
+        id; '' in bags recorded before run ids existed, and then every sample is kept).
+    foreign_samples : per topic, the messages left out because their frame_id is another run's.
+    mrac_ok : the /plant/applied ``mrac_ok`` flag per row of ``result`` (True: u_ad applied).
+    mrac_in_run : the run had an MRAC (plant parameter ``mrac_enabled``, else any /mrac/output
+        sample or mrac_ok = 1); False for a baseline-only run, where mrac_ok is 0 throughout.
+    """
 
     result: SimResult
     info: BagInfo
     params: dict[str, dict[str, Any]]
     name: str = ''
+    run_id: str = ''
+    foreign_samples: dict[str, int] = field(default_factory=dict)
+    mrac_ok: np.ndarray | None = None
+    mrac_in_run: bool = False
 
 
 def find_mcap(path: str | Path) -> Path:
@@ -192,15 +223,21 @@ def _parameter_value(value: Any) -> Any:
     return out.tolist() if isinstance(out, np.ndarray) else out
 
 
-def _read_records(mcap_path: Path, info: BagInfo):
-    """Yield (topic, type, log_time, data) in file order; note truncation instead of failing."""
+def iter_mcap(mcap_path: Path, info: BagInfo) -> Iterator[tuple[ChannelInfo, int, bytes]]:
+    """
+    Yield (channel, log_time ns, data) of every message in file order, CRCs checked.
+
+    Every channel seen is also put in ``info.channels``. A file cut inside a record (recorder
+    killed) ends the iteration with a notice in ``info.notices``; anything else that is not a
+    readable rosbag2 MCAP raises ``BagError`` naming the file and the problem.
+    """
     from mcap.exceptions import EndOfFile, InvalidMagic, McapError
     from mcap.records import Channel, Footer, Header, Message, Schema
     from mcap.stream_reader import CRCValidationError, StreamReader
     from zstandard import ZstdError
 
-    schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str]] = {}
+    schemas: dict[int, tuple[str, str]] = {}
+    channels: dict[int, ChannelInfo] = {}
     footer = header_seen = False
     with open(mcap_path, 'rb') as handle:
         reader = StreamReader(handle, validate_crcs=True)
@@ -233,17 +270,22 @@ def _read_records(mcap_path: Path, info: BagInfo):
                     raise BagError(f'{mcap_path}: MCAP profile {rec.profile!r}, expected '
                                    "'ros2' (not a rosbag2 bag)")
             elif isinstance(rec, Schema):
-                schemas[rec.id] = rec.name
+                schemas[rec.id] = (rec.name, bytes(rec.data).decode('utf-8', 'replace'))
             elif isinstance(rec, Channel):
                 if rec.message_encoding != 'cdr':
                     raise BagError(f'{mcap_path}: channel {rec.topic} has encoding '
                                    f'{rec.message_encoding!r}, expected cdr')
-                channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ''))
+                type_name, text = schemas.get(rec.schema_id, ('', ''))
+                channels[rec.id] = ChannelInfo(rec.topic, type_name, dict(rec.metadata), text)
+                info.channels.setdefault(rec.topic, channels[rec.id])
             elif isinstance(rec, Message):
-                topic, type_name = channels[rec.channel_id]
+                channel = channels.get(rec.channel_id)
+                if channel is None:
+                    raise BagError(f'{mcap_path}: corrupt MCAP: message #{info.message_count + 1}'
+                                   f' refers to channel {rec.channel_id}, which is not defined')
                 info.message_count += 1
-                info.counts[topic] = info.counts.get(topic, 0) + 1
-                yield topic, type_name, rec.log_time, rec.data
+                info.counts[channel.topic] = info.counts.get(channel.topic, 0) + 1
+                yield channel, rec.log_time, rec.data
             elif isinstance(rec, Footer):
                 footer = True
     info.closed_cleanly = footer and (
@@ -254,6 +296,20 @@ def _read_records(mcap_path: Path, info: BagInfo):
                             'chunk')
     elif footer and not info.closed_cleanly:
         info.notices.append(f'{info.path}: metadata.yaml is missing')
+
+
+def _read_records(mcap_path: Path, info: BagInfo):
+    """Yield (topic, type, log_time, data) in file order (``iter_mcap`` without the channel)."""
+    for channel, log_time, data in iter_mcap(mcap_path, info):
+        yield channel.topic, channel.type_name, log_time, data
+
+
+def frame_id_of(data: bytes) -> bytes:
+    """Return the raw ``header.frame_id`` of a little-endian CDR message starting with a Header."""
+    if len(data) < 16:
+        return b''
+    (n,) = struct.unpack_from('<I', data, 12)
+    return bytes(data[16:16 + max(n - 1, 0)])
 
 
 def read_bag(path: str | Path) -> BagRun:
@@ -271,25 +327,63 @@ def read_bag(path: str | Path) -> BagRun:
     path = Path(path)
     mcap_path = find_mcap(path)
     info = BagInfo(path=path, mcap_path=mcap_path, closed_cleanly=False)
-    vectors: dict[str, dict[int, np.ndarray]] = {t: {} for t in FIELDS}
+    # topic -> frame_id -> stamp -> values: the run id is known only once /plant/state is seen
+    by_frame: dict[str, dict[bytes, dict[int, np.ndarray]]] = {t: {} for t in FIELDS}
     params: dict[str, dict[str, Any]] = {}
-    layouts = {t: _Layout() for t in FIELDS}
+    layouts: dict[tuple[str, bytes], _Layout] = {}
+    frame_counts: dict[tuple[str, bytes], int] = {}
+    run_frame: bytes | None = None
     typestore = None
     try:
-        for topic, type_name, _, data in _read_records(mcap_path, info):
-            if topic in vectors:
-                t_ns, pos = layouts[topic].decode(data, topic, mcap_path)
-                vectors[topic][t_ns] = pos
+        for channel, _, data in iter_mcap(mcap_path, info):
+            topic = channel.topic
+            if topic in by_frame:
+                frame = frame_id_of(data)
+                if run_frame is None and topic == '/plant/state':
+                    run_frame = frame
+                layout = layouts.get((topic, frame))
+                if layout is None:
+                    layout = layouts[(topic, frame)] = _Layout()
+                t_ns, pos = layout.decode(data, topic, mcap_path)
+                by_frame[topic].setdefault(frame, {})[t_ns] = pos
+                frame_counts[(topic, frame)] = frame_counts.get((topic, frame), 0) + 1
             elif topic == '/parameter_events':
                 typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
-                ev = typestore.deserialize_cdr(data, type_name)
+                ev = typestore.deserialize_cdr(data, channel.type_name)
                 node = ev.node.lstrip('/')
                 for p in list(ev.new_parameters) + list(ev.changed_parameters):
                     params.setdefault(node, {})[p.name] = _parameter_value(p.value)
     except OSError as err:
         raise BagError(f'{mcap_path}: cannot read ({err})') from err
-    result = _assemble(vectors, info, mcap_path)
-    return BagRun(result=result, info=info, params=params, name=path.name)
+    run_frame = run_frame or b''
+    vectors = _own_samples(by_frame, run_frame)
+    foreign = {t: n for (t, f), n in frame_counts.items() if run_frame and f != run_frame}
+    run_id = run_frame.decode('utf-8', 'replace')
+    if foreign:
+        info.notices.append(
+            f'{mcap_path.name}: left out {sum(foreign.values())} message(s) of other graphs '
+            f'(frame_id other than the run id {run_id!r}): '
+            + ', '.join(f'{t} {n}' for t, n in foreign.items()))
+    result, mrac_ok = _assemble(vectors, info, mcap_path)
+    enabled = params.get('plant', {}).get('mrac_enabled')
+    in_run = bool(enabled) if enabled is not None else bool(
+        vectors['/mrac/output'] or np.any(mrac_ok))
+    return BagRun(result=result, info=info, params=params, name=path.name, run_id=run_id,
+                  foreign_samples=foreign, mrac_ok=mrac_ok, mrac_in_run=in_run)
+
+
+def _own_samples(by_frame: dict[str, dict[bytes, dict[int, np.ndarray]]],
+                 run_frame: bytes) -> dict[str, dict[int, np.ndarray]]:
+    """Per topic the samples stamped with the run id ``run_frame`` (every sample if empty)."""
+    vectors: dict[str, dict[int, np.ndarray]] = {}
+    for topic, frames in by_frame.items():
+        if run_frame:
+            vectors[topic] = frames.get(run_frame, {})
+        else:
+            vectors[topic] = {}
+            for samples in frames.values():
+                vectors[topic].update(samples)
+    return vectors
 
 
 def _seconds(stamps: np.ndarray) -> np.ndarray:
@@ -302,7 +396,8 @@ def _seconds(stamps: np.ndarray) -> np.ndarray:
 
 
 def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
-              mcap_path: Path) -> SimResult:
+              mcap_path: Path) -> tuple[SimResult, np.ndarray]:
+    """Build the SimResult (one row per /plant/applied stamp) and its mrac_ok flags."""
     applied = vectors['/plant/applied']
     if not applied:
         raise BagError(f'{mcap_path}: no /plant/applied samples '
@@ -332,6 +427,7 @@ def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
     zeros = np.zeros(n)
     mrac = (lambda name: col('/mrac/output', name, tabs)) if have_mrac else (lambda name: zeros)
     eps = mrac('epsilon') if have_mrac and 'epsilon' in FIELDS['/mrac/output'] else zeros
+    mrac_ok = col('/plant/applied', 'mrac_ok', tabs) > 0.5
     return SimResult(
         t=_seconds(stamps),
         alpha=col('/plant/applied', 'alpha_true', tabs),
@@ -351,4 +447,4 @@ def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
         projecting=mrac('projecting') > 0.5,
         s=col('/plant/applied', 'cg_s', tabs),
         epsilon=float(eps[np.isfinite(eps)][-1]) if np.isfinite(eps).any() else 0.0,
-    )
+    ), mrac_ok
