@@ -19,12 +19,18 @@ The paper's figures and a run comparison as PNG files (matplotlib, Agg backend, 
 - ``figure3``: four panels of an adaptive run against a baseline-only run: alpha (with r and the
   nominal response), the adaptive gains, u_bl / u_ad / u, and |e| with the dead-zone level.
 - ``comparison``: two runs side by side (alpha vs r, controls, gains, |e|).
-Each returns the path written. Angles are plotted in degrees, time in s.
+Each returns the path written. Angles are plotted in degrees, time in s. MRAC fallback intervals
+(``fallbacks``: (t_start, t_end) in s, the samples the plant applied without u_ad) are shaded.
+
+Every file is written atomically (``write_atomic``: a temporary file in the same directory, then
+``os.replace``), so a failed write (disk full) leaves either the complete file or none.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import Mapping
+import tempfile
+from typing import Callable, IO, Mapping, Sequence
 
 from cg_bringup.simulator import SimResult
 import matplotlib
@@ -33,18 +39,64 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402, I100
 import numpy as np  # noqa: E402, I100
 
-__all__ = ['comparison', 'figure2', 'figure3']
+__all__ = ['comparison', 'figure2', 'figure3', 'write_atomic']
 
 _DEG = 180.0 / np.pi
 _DPI = 120
+_FALLBACK_COLOUR = 'tab:orange'
+
+
+def write_atomic(path: str | Path, write: Callable[[IO[bytes]], object] | bytes | str) -> Path:
+    """
+    Write ``path`` completely or not at all: temporary file in its directory, fsync, os.replace.
+
+    ``write`` is the content (bytes, or str written as UTF-8) or a function that writes into the
+    binary file object it is given. The file gets the usual permissions (0666 minus the umask).
+    On any error (OSError such as ENOSPC) the temporary file is removed and the error raised;
+    an existing ``path`` is then left as it was.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
+    try:
+        with os.fdopen(fd, 'wb') as handle:
+            if callable(write):
+                write(handle)
+            else:
+                handle.write(write.encode('utf-8') if isinstance(write, str) else write)
+            handle.flush()
+            os.fsync(handle.fileno())
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(handle.fileno(), 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
 
 
 def _save(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
-    plt.close(fig)
-    return path
+    try:
+        return write_atomic(path, lambda handle: fig.savefig(handle, format='png', dpi=_DPI))
+    finally:
+        plt.close(fig)
+
+
+def _shade_fallbacks(axes, fallbacks: Sequence[tuple[float, float]], dt_s: float) -> None:
+    """Shade each MRAC fallback interval [t_start, t_end + dt] on every axis (legend once)."""
+    for ax in axes:
+        for i, (a, b) in enumerate(fallbacks):
+            ax.axvspan(a, b + dt_s, color=_FALLBACK_COLOUR, alpha=0.18, lw=0,
+                       label='MRAC fallback (mrac_ok = 0)' if i == 0 else None)
+
+
+def _dt(res: SimResult) -> float:
+    return float(np.median(np.diff(res.t))) if len(res.t) > 1 else 0.0
 
 
 def figure2(runs: Mapping[str, SimResult], path: str | Path) -> Path:
@@ -63,8 +115,13 @@ def figure2(runs: Mapping[str, SimResult], path: str | Path) -> Path:
 
 def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
             nominal: np.ndarray | None = None,
-            labels: tuple[str, str] = ('adaptive', 'baseline only')) -> Path:
-    """Plot the four panels of the paper's Figure 3 for ``adaptive`` vs ``baseline``."""
+            labels: tuple[str, str] = ('adaptive', 'baseline only'),
+            fallbacks: Sequence[tuple[float, float]] = ()) -> Path:
+    """
+    Plot the four panels of the paper's Figure 3 for ``adaptive`` vs ``baseline``.
+
+    ``fallbacks``: the adaptive run's MRAC fallback intervals (s), shaded on every panel.
+    """
     fig, axes = plt.subplots(4, 1, figsize=(8.0, 10.0), sharex=True, constrained_layout=True)
     a0, a1, a2, a3 = axes
     a0.plot(adaptive.t, adaptive.r * _DEG, 'k--', lw=0.9, label='command r')
@@ -85,6 +142,7 @@ def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
     a3.axhline(adaptive.epsilon, color='k', ls='--', lw=0.9,
                label=f'dead zone epsilon = {adaptive.epsilon:g}')
     a3.set(ylabel='|e| (rad, rad/s)', xlabel='t (s)')
+    _shade_fallbacks(axes, fallbacks, _dt(adaptive))
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc='upper right', fontsize=8)
@@ -92,12 +150,19 @@ def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
 
 
 def comparison(a: SimResult, b: SimResult, path: str | Path,
-               labels: tuple[str, str] = ('run A', 'run B')) -> Path:
-    """Two runs side by side: alpha vs r, controls, gains and |e| (shared y per row)."""
+               labels: tuple[str, str] = ('run A', 'run B'),
+               fallbacks: tuple[Sequence[tuple[float, float]], Sequence[tuple[float, float]]]
+               = ((), ())) -> Path:
+    """
+    Two runs side by side: alpha vs r, controls, gains and |e| (shared y per row).
+
+    ``fallbacks``: each run's MRAC fallback intervals (s), shaded in its column.
+    """
     fig, axes = plt.subplots(4, 2, figsize=(12.0, 9.0), sharex='col', sharey='row',
                              constrained_layout=True)
     for col, (res, label) in enumerate(zip((a, b), labels)):
         ax = axes[:, col]
+        _shade_fallbacks(ax, fallbacks[col], _dt(res))
         ax[0].plot(res.t, res.r * _DEG, 'k--', lw=0.9, label='r')
         ax[0].plot(res.t, res.alpha * _DEG, lw=1.2, label='alpha')
         ax[0].set_title(label)

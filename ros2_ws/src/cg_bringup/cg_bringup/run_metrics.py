@@ -19,9 +19,10 @@ Per run: per-step overshoot / rise time / settling time of alpha (python-control
 via ``metrics.step_metrics``, on each constant segment of the command r), RMS model-following
 error |e|, RMS difference from the nominal response (forward c.g., baseline only, no noise, the
 same command, computed here from the run's own r samples) over the run and over its last command
-period, control ripple (total variation of u_ad), gain extremes, time inside the dead zone and the
-gain drift over the last command period. ``metrics_table`` renders them as Markdown, ``as_json``
-as plain data.
+period, control ripple (total variation of u_ad), gain extremes, time inside the dead zone, the
+gain drift over the last command period and the MRAC fallback intervals (bags: the samples the
+plant applied without u_ad, /plant/applied ``mrac_ok`` = 0). ``metrics_table`` renders them as
+Markdown, ``as_json`` as plain data.
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ from cg_plant.plant_settings import PlantSettings
 import numpy as np
 
 __all__ = ['RunMetrics', 'StepMetrics', 'as_json', 'command_steps', 'compute_metrics',
-           'metrics_table', 'nominal_alpha', 'sample_time']
+           'fallback_intervals', 'metrics_table', 'nominal_alpha', 'sample_time']
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,9 @@ class RunMetrics:
     deadzone_fraction: float = math.nan
     gain_drift_last_period: float = 0.0
     K_final: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mrac_fallbacks: list[tuple[float, float]] = field(default_factory=list)
+    mrac_fallback_count: int | None = None
+    mrac_fallback_time_s: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (JSON friendly; NaN becomes None)."""
@@ -102,6 +106,26 @@ def sample_time(res: SimResult) -> float:
         raise ValueError(f'a run needs at least 2 samples to have a sample time; found '
                          f'{len(res.t)}')
     return float(np.median(np.diff(res.t)))
+
+
+def fallback_intervals(t: np.ndarray, mrac_ok: np.ndarray) -> list[tuple[float, float]]:
+    """
+    Return the MRAC fallback intervals: (t_start, t_end) of each run of samples with mrac_ok off.
+
+    t_start and t_end (s) are the stamps of the first and the last sample of the run that the
+    plant applied without u_ad; the interval lasts (samples in it) x dt.
+    """
+    off = ~np.asarray(mrac_ok, dtype=bool)
+    if not off.any():
+        return []
+    edges = np.diff(off.astype(np.int8))
+    starts = list(np.flatnonzero(edges == 1) + 1)
+    ends = list(np.flatnonzero(edges == -1))
+    if off[0]:
+        starts.insert(0, 0)
+    if off[-1]:
+        ends.append(len(off) - 1)
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends)]
 
 
 def command_steps(r: np.ndarray) -> np.ndarray:
@@ -159,7 +183,8 @@ def _nanmean(values: list[float]) -> float:
 
 def compute_metrics(res: SimResult, name: str = 'run', *,
                     baseline: BaselineSettings | None = None,
-                    nominal: np.ndarray | None = None) -> RunMetrics:
+                    nominal: np.ndarray | None = None,
+                    mrac_ok: np.ndarray | None = None) -> RunMetrics:
     """
     Every metric of ``res`` (see module docstring).
 
@@ -173,6 +198,10 @@ def compute_metrics(res: SimResult, name: str = 'run', *,
         Baseline tuning of the nominal response (default settings).
     nominal : ndarray, shape (n,), optional
         The nominal alpha, if already computed.
+    mrac_ok : ndarray of bool, shape (n,), optional
+        Per sample, u_ad was applied (a bag's /plant/applied ``mrac_ok``; ``BagRun.mrac_ok`` of a
+        run with an MRAC). Without it an adaptive run has no fallback (in-process simulation)
+        and a baseline-only run none to report ('-').
 
     """
     dt = sample_time(res)
@@ -212,6 +241,12 @@ def compute_metrics(res: SimResult, name: str = 'run', *,
         gain_drift_last_period=float(np.linalg.norm(K[-1] - K[k_back])),
         K_final=tuple(float(v) for v in K[-1]),
     )
+    if mrac_ok is not None:
+        m.mrac_fallbacks = fallback_intervals(res.t, mrac_ok)
+        m.mrac_fallback_count = len(m.mrac_fallbacks)
+        m.mrac_fallback_time_s = float(np.count_nonzero(~np.asarray(mrac_ok, bool))) * dt
+    elif mrac_active:
+        m.mrac_fallback_count, m.mrac_fallback_time_s = 0, 0.0
     return m
 
 
@@ -237,6 +272,8 @@ _ROWS = (
     ('max norm(K_z)', 'K_z_norm_max', '{:.4f}', ''),
     ('time in dead zone', 'deadzone_time_s', '{:.2f}', 's'),
     ('gain drift over the last period', 'gain_drift_last_period', '{:.3e}', ''),
+    ('MRAC fallbacks (mrac_ok = 0)', 'mrac_fallback_count', '{:d}', ''),
+    ('time on baseline only (MRAC fallback)', 'mrac_fallback_time_s', '{:.2f}', 's'),
 )
 
 
@@ -246,7 +283,7 @@ def _cell(m: RunMetrics, attr: Any, fmt: str) -> str:
     value = getattr(m, attr)
     if attr == 'steps':
         return str(len(value))
-    if isinstance(value, float) and not math.isfinite(value):
+    if value is None or isinstance(value, float) and not math.isfinite(value):
         return '-'
     return fmt.format(value)
 
@@ -269,6 +306,13 @@ def metrics_table(runs: list[RunMetrics], *, steps: bool = True) -> str:
             lines.append(f'| {s.t_s:.3f} | {s.r_from:+.4f} | {s.r_to:+.4f} | '
                          f'{s.overshoot_pct:.2f} | {s.rise_time_s:.3f} | '
                          f'{s.settling_time_s:.3f} |')
+    for m in runs if steps else ():
+        if not m.mrac_fallbacks:
+            continue
+        lines += ['', f'MRAC fallbacks of {m.name} (plant on baseline only, mrac_ok = 0):', '',
+                  '| t start (s) | t end (s) | duration (s) |', '|---:|---:|---:|']
+        for a, b in m.mrac_fallbacks:
+            lines.append(f'| {a:.3f} | {b:.3f} | {b - a + m.dt_s:.3f} |')
     return '\n'.join(lines) + '\n'
 
 
