@@ -476,3 +476,33 @@ def test_item9_a_recorder_started_by_hand_loses_nothing(tmp_path):
     for topic in ('/plant/state', '/baseline/output', '/mrac/output', '/reference'):
         t, _, _ = bag_columns(bag, topic)
         assert t[0] == 0 and len(np.unique(t)) >= scenario.n_steps, (topic, t[:3], log)
+
+
+# ---- item 7 under the supervisor: a recorder killed mid-run ------------------------------------
+@pytest.mark.timeout(300)
+def test_item7_recorder_sigkill_under_the_supervisor_is_reindexed(tmp_path):
+    """The run stops (exit 1); the supervisor reindexes the bag; every reader reads it."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / 'bag'
+    with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '600', '--record', str(bag)) as sup:
+        _wait_stepping(sup)
+        time.sleep(4.0)  # a few flushes (flush_period_s 1 s)
+        os.kill(sup.pids()[RECORDER.name], signal.SIGKILL)
+        code = sup.wait(120)
+        text = sup.text()
+    assert code == 1, text
+    assert 'recorder died (exit code -9' in text and 'reindexed: ' in text, text
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    total = meta['message_count']
+    with Reader(bag) as reader:
+        assert sum(1 for _ in reader.messages()) == total > 0
+    with AnyReader([bag]) as reader:
+        assert sum(1 for _ in reader.messages()) == total
+    with open(next(bag.glob('*.mcap')), 'rb') as handle:
+        assert sum(1 for _ in make_reader(handle).iter_messages()) == total
+    t, _, _ = bag_columns(bag, '/plant/applied')  # mcap_ros2
+    np.testing.assert_array_equal(t, np.arange(len(t)) * int(DT * S))
+    assert len(t) > 100

@@ -61,7 +61,8 @@ import time
 from cg_bringup.bag_writer import BagDiskFullError, BagWriter, BagWriterError, OfferedQos
 from cg_bringup.msg_definition import stamp_from_cdr
 from cg_plant.entry import stop_signal
-from cg_plant.interfaces import FIELDS, QOS, TOPICS
+from cg_plant.exit_codes import EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_WRITE_ERROR
+from cg_plant.interfaces import FIELDS, MATCHED_KEY, QOS, TOPICS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -75,12 +76,6 @@ __all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_DISK_FULL', 'EXIT_WRITE_ERROR', 'EXTRA_T
            'MAX_STAMP_JUMP_NS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main',
            'message_class']
 
-#: Exit code: bad parameters, or the bag directory exists already.
-EXIT_BAD_PARAMETERS = 2
-#: Exit code: the disk (or quota) is full; the bag holds what fitted and is closed.
-EXIT_DISK_FULL = 6
-#: Exit code: another write error; the bag is finished as far as possible.
-EXIT_WRITE_ERROR = 7
 
 #: Sleep between polls when nothing was queued (s): at 21 k msg/s that is ~40 messages.
 IDLE_SLEEP_S = 0.002
@@ -163,6 +158,7 @@ class Recorder(Node):
                                  compression=self._compression,
                                  custom_data={'recorder_topics': ','.join(self._wanted)})
         self._subs: dict[str, object] = {}
+        self._last_matched: dict[str, int] = {}
         self._clock = self.get_clock()
         self._busy_s = 0.0
         self._received = 0  # messages the executor delivered (the rest are taken by poll)
@@ -275,6 +271,10 @@ class Recorder(Node):
                 self.get_logger().warning(f'a publisher of {topic} offers a QoS the '
                                           'subscription cannot match: resubscribing')
                 self._subscribe(topic, self._wanted[topic])
+        matched = self._matched_counts()
+        if matched != self._last_matched:
+            self._last_matched = matched
+            self._publish_status()  # at once: a plant may be waiting for these matches
 
     # -- messages -----------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes) -> None:
@@ -431,12 +431,19 @@ class Recorder(Node):
         status.values = [KeyValue(key='messages', value=str(self._writer.message_count)),
                          KeyValue(key='bag', value=str(self._writer.bag_dir))]
         status.values += [KeyValue(key=t, value=str(counts.get(t, 0))) for t in self._wanted]
+        # The plant's start handshake: it starts once every per-step topic here has matched.
+        status.values += [KeyValue(key=MATCHED_KEY + t, value=str(n))
+                          for t, n in self._matched_counts().items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(msg)
 
+    def _matched_counts(self) -> dict[str, int]:
+        """Topic -> publishers matched by its subscription (volatile: what we may miss)."""
+        return {t: sub.get_publisher_count() for t, sub in self._subs.items()}
+
     # -- stopping -----------------------------------------------------------------------------
-    def drain(self, executor, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
+    def drain(self, executor, quiet_s: float = 0.3, limit_s: float = 3.0) -> None:
         """Keep taking messages until none arrived for ``quiet_s`` (at most ``limit_s``)."""
         end = time.monotonic() + limit_s
         quiet_since = time.monotonic()

@@ -56,7 +56,7 @@ from cg_bringup.graph import (build_params, END_RUN, find_share_file, graph_node
                               NODE_PARAMETERS, NodeSpec, RECORDER, RESPAWN, write_params)
 from cg_plant.errors import ParameterError
 from cg_plant.exit_codes import (EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_NODE_DIED,
-                                 EXIT_OTHER_GRAPH, EXIT_TIMEOUT)
+                                 EXIT_OTHER_GRAPH, EXIT_TIMEOUT, EXIT_WRITE_ERROR)
 from cg_plant.interfaces import NODE_NAMES
 from cg_plant.run_source import new_run_id
 
@@ -67,7 +67,7 @@ STOP_GRACE_S = 5.0
 RECORDER_READY_TIMEOUT_S = 60.0
 RECORDER_DRAIN_S = 1.0
 #: A node's own verdict that the supervisor passes on instead of the policy's exit code.
-_PASSED_ON = (EXIT_BAD_PARAMETERS, EXIT_OTHER_GRAPH, EXIT_DISK_FULL)
+_PASSED_ON = (EXIT_BAD_PARAMETERS, EXIT_OTHER_GRAPH, EXIT_DISK_FULL, EXIT_WRITE_ERROR)
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 _PR_SET_PDEATHSIG = 1
 
@@ -330,7 +330,7 @@ class Supervisor:
         except (ReindexError, OSError) as err:
             self.log(f'reindex of {self.record} failed: {err}')
             return
-        self.log(f'reindexed {self.record}: {result}')
+        self.log(f'reindexed: {result.summary_line()}')
 
     def _report_tail(self) -> None:
         path = self.log_dir / f'{NODE_NAMES["plant"]}.log'

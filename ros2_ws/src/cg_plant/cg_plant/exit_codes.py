@@ -22,7 +22,7 @@ signal exits 0).
 from __future__ import annotations
 
 __all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_BASELINE_LOST', 'EXIT_DISK_FULL', 'EXIT_GRAPH_INCOMPLETE',
-           'EXIT_NODE_DIED', 'EXIT_OK', 'EXIT_OTHER_GRAPH', 'EXIT_TIMEOUT']
+           'EXIT_NODE_DIED', 'EXIT_OK', 'EXIT_OTHER_GRAPH', 'EXIT_TIMEOUT', 'EXIT_WRITE_ERROR']
 
 #: The run completed.
 EXIT_OK = 0
@@ -38,5 +38,7 @@ EXIT_GRAPH_INCOMPLETE = 4
 EXIT_OTHER_GRAPH = 5
 #: The recorder's disk is full: recording stopped, the run stopped cleanly.
 EXIT_DISK_FULL = 6
+#: The recorder could not write for another reason: the bag is finished as far as possible.
+EXIT_WRITE_ERROR = 7
 #: The supervisor's wall-time limit was reached.
 EXIT_TIMEOUT = 124
