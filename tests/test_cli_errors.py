@@ -289,3 +289,24 @@ def test_study_maps_without_results_is_exit_1(tmp_path):
                           text=True, timeout=120)
     assert done.returncode == 1 and 'Traceback' not in done.stderr
     assert done.stderr.strip() == f'study: no results under {tmp_path / "none"}/parts'
+
+
+# --- supervisor options ---------------------------------------------------------------------
+
+@pytest.mark.parametrize('args, expected', [
+    (['--timeout-s', '-1'], 'argument --timeout-s: must be a finite number > 0'),
+    (['--timeout-s', 'nan'], 'argument --timeout-s: must be a finite number > 0'),
+    (['--duration-s', '0'], 'argument --duration-s: must be a finite number > 0'),
+    (['--duration-s', 'abc'], "argument --duration-s: expected a number; found 'abc'"),
+    (['--domain', 'x'], "argument --domain: expected 'auto' or a ROS_DOMAIN_ID 0..232"),
+    (['--domain', '300'], "argument --domain: expected 'auto' or a ROS_DOMAIN_ID 0..232"),
+])
+def test_supervisor_refuses_bad_options_before_starting_anything(tmp_path, args, expected):
+    line = _refused([SUPERVISOR, *args, '--log-dir', str(tmp_path / 'logs')])
+    assert expected in line, line
+    assert not (tmp_path / 'logs').exists()
+
+
+def test_supervisor_refuses_an_existing_bag_directory(tmp_path):
+    line = _refused([SUPERVISOR, '--record', str(tmp_path), '--log-dir', str(tmp_path / 'l')])
+    assert 'exists already' in line, line

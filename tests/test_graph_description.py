@@ -234,3 +234,14 @@ def test_real_time_mode_makes_the_controllers_take_the_newest_state_only():
         assert realtime[node]['ros__parameters']['newest_state_only'] is True
     assert override['mrac']['ros__parameters']['newest_state_only'] is False
     assert override['baseline']['ros__parameters']['newest_state_only'] is True
+
+
+def test_the_recorder_command_line_is_one_copyable_line(tmp_path):
+    """-p values without YAML's document end marker; the printed line splits back (shlex)."""
+    import shlex
+
+    cmd = graph.node_command(graph.RECORDER, tmp_path / 'params.yaml',
+                             {'output_dir': str(tmp_path / 'my bag'), 'use_sim_time': True})
+    assert f'output_dir:={tmp_path / "my bag"}' in cmd and 'use_sim_time:=true' in cmd
+    assert not any('\n' in part or part.endswith('...') for part in cmd)
+    assert shlex.split(shlex.join(cmd)) == cmd

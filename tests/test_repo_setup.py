@@ -43,7 +43,7 @@ def test_package_is_a_proper_ament_python_package(pkg):
 @pytest.mark.parametrize('pkg', PACKAGES)
 def test_every_console_script_is_installed_where_ros2_run_looks(pkg):
     setup_py = (ROOT / 'ros2_ws' / 'src' / pkg / 'setup.py').read_text()
-    names = re.findall(r"'(\w+) = [\w.]+:main'", setup_py)
+    names = re.findall(r"'(\w+) = [\w.]+:\w+'", setup_py)
     assert names
     lib = ROOT / 'ros2_ws' / 'install' / pkg / 'lib' / pkg
     for name in names:

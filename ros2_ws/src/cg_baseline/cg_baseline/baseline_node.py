@@ -46,7 +46,7 @@ class BaselineNode(ControllerNode):
     def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
         """u_bl for the sample stamped ``t_ns``."""
         out = self.controller.step(y, r, self.dt_s)
-        self._pub.publish(self._out.fill(t_ns, (out.u_bl, out.y_ref, out.integral)))
+        self.publish_output(self._pub, self._out.fill(t_ns, (out.u_bl, out.y_ref, out.integral)))
 
     def on_new_run(self) -> None:
         """Start the integrator and the nominal model from zero again: a new plant run."""

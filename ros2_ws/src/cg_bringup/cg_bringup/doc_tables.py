@@ -115,6 +115,13 @@ def _console_scripts() -> dict[tuple[str, str], str]:
             for ep in entry_points(group='console_scripts')}
 
 
+def _target(value: str) -> str:
+    """Return 'module:function' an entry point runs (through ``cg_plant.entry``'s launcher)."""
+    module, _, attr = value.partition(':')
+    func = getattr(importlib.import_module(module), attr, None)
+    return getattr(func, 'target', value)
+
+
 def _node_entries() -> list[NodeEntry]:
     scripts = _console_scripts()
     out = []
@@ -123,7 +130,7 @@ def _node_entries() -> list[NodeEntry]:
         if value is None:
             raise LookupError(f'no console_scripts entry point {executable!r} in package '
                               f'{package!r}: is the workspace built and sourced?')
-        out.append(NodeEntry(node, package, executable, value.split(':')[0]))
+        out.append(NodeEntry(node, package, executable, _target(value).split(':')[0]))
     return out
 
 

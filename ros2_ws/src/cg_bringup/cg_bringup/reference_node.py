@@ -33,7 +33,7 @@ from cg_plant.ros_messages import diagnostic_array, VectorWriter
 from cg_plant.ros_node import publisher_qos, run, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from cg_plant.run_source import FOREIGN, NEW_RUN, RunSource
-from cg_plant.sample_pairing import OK, SamplePairing
+from cg_plant.sample_pairing import DUPLICATE, OK, SamplePairing
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -50,6 +50,7 @@ class ReferenceNode(Node):
         self.sample_time = SettingsParameters(self, SampleTimeSettings())
         self.source = RunSource(SettingsParameters(self, RunIdSettings()).settings.run_id)
         self._next_ns = 0  # first stamp not yet published
+        self._sent: dict[int, bytes] = {}  # the newest two samples, re-sent on request
         # The stamp checks of the controllers: a far-ahead stamp must not move r on.
         self._stamps = SamplePairing(self.sample_time.settings.dt_ns)
         self._out = VectorWriter('/reference', self.source.run_id or '')
@@ -63,8 +64,12 @@ class ReferenceNode(Node):
 
     def _publish_r(self, t_ns: int) -> None:
         r = reference_value(self.params.settings, t_ns)
-        self._pub.publish(self._out.fill(t_ns, (r,)))
+        data = self._out.fill(t_ns, (r,))
+        self._pub.publish(data)
         self._next_ns = t_ns + 1
+        self._sent[t_ns] = data
+        while len(self._sent) > 2:
+            self._sent.pop(min(self._sent))
 
     def _on_state(self, data: bytes) -> None:
         try:
@@ -84,10 +89,18 @@ class ReferenceNode(Node):
             self.source.adopt(frame_id)
             self._out.set_frame_id(self.source.run_id or '')
             self._next_ns = 0
+            self._sent.clear()
             self._stamps.reset()
             self.get_logger().info(f'run {self.source.run_id!r}: reference from t = 0')
-        if self._stamps.check_state(t_ns) != OK:
-            return  # stale, a re-sent state, or a stamp far ahead: nothing moves
+        check = self._stamps.check_state(t_ns)
+        if check == DUPLICATE:
+            # The plant re-sends y_k while it waits: r_k / r_k+1 may have been lost on their way
+            # to a controller that matched us late (a respawned reference): send them again.
+            for data in self._sent.values():  # the same bytes again
+                self._pub.publish(data)
+            return
+        if check != OK:
+            return  # stale, or a stamp far ahead: nothing moves
         self._stamps.release(t_ns)
         if t_ns >= self._next_ns:
             self._publish_r(t_ns)

@@ -93,15 +93,24 @@ DEFAULT_ACK_EVERY = 100
 ACK_TIMEOUT_S = 5.0
 #: Fast DDS writer heartbeat of the replay's own publishers: an acknowledgement round takes
 #: ~1 heartbeat (default 3 s, which would make acknowledgement-paced replay crawl).
-_FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="cg_bringup_replay" is_default_profile="true">
+_WRITER_PROFILE = """  <data_writer profile_name="cg_bringup_replay" is_default_profile="true">
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod>
     </times>
   </data_writer>
-</profiles>
 """
+_EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+                   '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+                   '</profiles>\n')
+
+
+def _fastdds_profile() -> str:
+    """The graph's Fast DDS profile (config/fastdds_graph.xml) plus the replay's writer one."""
+    from cg_bringup.graph import find_share_file
+
+    graph = find_share_file('fastdds_graph.xml')
+    text = graph.read_text(encoding='utf-8') if graph is not None else _EMPTY_PROFILES
+    return text.replace('</profiles>', _WRITER_PROFILE + '</profiles>')
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
@@ -220,21 +229,29 @@ def _fast_acknowledgements() -> Iterator[None]:
     """
     Give this process's Fast DDS writers a 2 ms heartbeat while its ROS context is created.
 
-    Only when no Fast DDS profile file is set by the user and the RMW is Fast DDS; the
-    environment is restored right after (child processes and later nodes are not affected).
+    Only when no Fast DDS profile file is set by the user (the graph's own,
+    config/fastdds_graph.xml, may be: its participant lease is kept) and the RMW is Fast DDS;
+    the environment is restored right after (child processes and later nodes are not affected).
     """
     rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    if any(os.environ.get(v) for v in _PROFILE_VARS) or not rmw.startswith('rmw_fastrtps'):
+    users = [os.environ[v] for v in _PROFILE_VARS
+             if os.environ.get(v) and os.path.basename(os.environ[v]) != 'fastdds_graph.xml']
+    if users or not rmw.startswith('rmw_fastrtps'):
         yield
         return
+    saved = {v: os.environ.get(v) for v in _PROFILE_VARS}
     fd, path = tempfile.mkstemp(prefix='cg_replay_fastdds_', suffix='.xml')
     try:
         with os.fdopen(fd, 'w') as handle:
-            handle.write(_FASTDDS_PROFILE)
-        os.environ[_PROFILE_VARS[0]] = path
+            handle.write(_fastdds_profile())
+        os.environ.update({v: path for v in _PROFILE_VARS})
         yield
     finally:
-        os.environ.pop(_PROFILE_VARS[0], None)
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
         os.unlink(path)
 
 

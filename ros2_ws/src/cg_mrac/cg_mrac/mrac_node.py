@@ -58,7 +58,7 @@ class MracNode(ControllerNode):
         """u_ad for the sample stamped ``t_ns``; the gains then adapt."""
         cfg = self.law.settings
         out = self.law.step(y, r, self.dt_s)
-        self._pub.publish(self._out.fill(t_ns, (
+        self.publish_output(self._pub, self._out.fill(t_ns, (
             out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
             float(out.in_deadzone), float(out.projecting), cfg.gamma_z, cfg.gamma_r,
             cfg.epsilon, float(cfg.adaptation_enabled))))

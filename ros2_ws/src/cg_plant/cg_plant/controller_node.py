@@ -43,7 +43,7 @@ from cg_plant.ros_messages import diagnostic_array, MessageError, read_sample, V
 from cg_plant.ros_node import publisher_qos, subscriber_qos
 from cg_plant.ros_params import SettingsParameters
 from cg_plant.run_source import FOREIGN, NEW_RUN, RunSource
-from cg_plant.sample_pairing import AHEAD, OK, SamplePairing, STALE
+from cg_plant.sample_pairing import AHEAD, DUPLICATE, OK, SamplePairing, STALE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rclpy.node import Node
@@ -75,6 +75,8 @@ class ControllerNode(Node):
         self._last_t_ns = 0
         self._early: deque = deque(maxlen=_EARLY_REFERENCES)
         self._outputs: list[VectorWriter] = []
+        self._last_output: tuple | None = None  # (publisher, bytes) of the newest answer
+        self.resent = 0
         self._seen = self._period_counts()
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
@@ -100,8 +102,13 @@ class ControllerNode(Node):
         return writer
 
     def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
-        """Step the control law for the sample stamped ``t_ns`` and publish (subclass)."""
+        """Step the law for the sample stamped ``t_ns``; ``publish_output`` it (subclass)."""
         raise NotImplementedError
+
+    def publish_output(self, publisher, data: bytes) -> None:
+        """Publish this node's answer to the newest state (kept: it is re-sent on request)."""
+        self._last_output = (publisher, data)
+        publisher.publish(data)
 
     def on_new_run(self) -> None:
         """Reset the law to its initial state: a new plant run starts (subclass)."""
@@ -124,6 +131,12 @@ class ControllerNode(Node):
         if verdict == NEW_RUN:
             self._start_run(frame_id)
         check = self.pairing.check_state(t_ns)
+        if check == DUPLICATE and self._last_output is not None:
+            # The plant re-sends y_k while it waits for an answer: our answer to it was lost
+            # (a reader that matched us late): send it again, the same bytes.
+            self.resent += 1
+            self._last_output[0].publish(self._last_output[1])
+            return
         if check != OK:
             if check in (STALE, AHEAD):
                 self._dropped('/plant/state', f'{check} stamp', frame_id, t_ns)
@@ -229,7 +242,8 @@ class ControllerNode(Node):
                   ('foreign_state', self.source.foreign),
                   ('foreign_reference', self.foreign_reference),
                   ('stale_samples', p.stale), ('ahead_samples', p.ahead),
-                  ('duplicate_samples', p.duplicates), ('gaps', p.gaps),
+                  ('duplicate_samples', p.duplicates), ('answers_resent', self.resent),
+                  ('gaps', p.gaps),
                   ('missing_samples', p.missing),
                   ('external_reference', self.external_reference)] + self.status_values()
         self._diag_pub.publish(diagnostic_array(self._last_t_ns, self.get_name(), level, message,

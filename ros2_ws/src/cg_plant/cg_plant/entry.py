@@ -142,6 +142,7 @@ def _node(target: str) -> Callable[[], NoReturn]:
     def entry() -> NoReturn:
         run_node(target)
     entry.__doc__ = f'Console script of {target} (a node; see ``run_node``).'
+    entry.target = target  # what it runs (doc_tables reads the node's declarations there)
     return entry
 
 
@@ -149,6 +150,7 @@ def _tool(target: str) -> Callable[[], NoReturn]:
     def entry() -> NoReturn:
         run_tool(target)
     entry.__doc__ = f'Console script of {target} (a tool; see ``run_tool``).'
+    entry.target = target
     return entry
 
 
