@@ -69,7 +69,9 @@ def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
     with Supervised(tmp_path / 'log', *ARGS, '--mode', 'realtime', '--duration-s', '25',
                     '--record', str(bag)) as sup:
         _wait_stepping(sup)
-        time.sleep(6.0)
+        # Killed after the first transient (the gains have adapted), restarted before the next
+        # edge of the square wave at t = 10 s (the gains of a fresh MRAC stay 0 until then).
+        time.sleep(2.0)
         first = sup.pids()['mrac']
         os.kill(first, signal.SIGKILL)
         code = sup.wait(180)
@@ -91,11 +93,12 @@ def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
     assert np.all(u_ad[off] == 0.0)
     assert np.all(ok[:off[0]] == 1.0) and np.all(ok[off[-1] + 1:] == 1.0)
     assert np.count_nonzero(u_ad[off[-1] + 1:]) > 100
-    # The restarted MRAC starts from zero gains: K_r is 0.0 at its first sample (after the
-    # longest gap in its stamps: the time it was away).
+    # The restarted MRAC starts from zero gains: K_r is 0.0 after the longest gap in its stamps
+    # (the time it was away). Its very first samples may be missing from the bag: the recorder
+    # matches a respawned publisher a little after it starts (docs/faults.md).
     mt, mcols, _ = bag_columns(bag, '/mrac/output')
     back = int(np.argmax(np.diff(mt))) + 1
-    assert mt[back] - mt[back - 1] > S // 2
+    assert mt[back] - mt[back - 1] > S // 2 and mt[back] < 10 * S, (mt[back - 1], mt[back])
     assert mcols['K_r'][back] == 0.0 and mcols['K_r'][back - 1] != 0.0
     plant = sup.node_log('plant')
     assert 'mrac lost' in plant and 'mrac back' in plant
@@ -303,12 +306,17 @@ def test_item4_future_stamps_nan_and_foreign_samples_change_nothing(tmp_path):
 @pytest.mark.timeout(300)
 def test_item4_a_malformed_state_of_the_run_is_rejected_and_the_last_good_one_stands_in(
         tmp_path):
-    """Play the plant: the baseline counts the NaN state and answers with the last good y."""
+    """
+    Play the plant: the baseline counts the NaN state and answers with the last good y.
+
+    And (item 13) a state that never came (k = 8 skipped) is reported as a gap.
+    """
     from cg_bringup.reference import reference_value
 
     scenario = _scenario(1.0)
     got: dict[int, float] = {}
-    states = {k: (0.001 * k, 0.0002 * k) for k in range(12)}
+    states = {k: (0.001 * k, 0.0002 * k) for k in range(12) if k != 8}
+    order = sorted(states)
 
     def setup(node):
         pub = node.create_publisher(JointState, '/plant/state', QoSProfile(depth=10))
@@ -324,8 +332,8 @@ def test_item4_a_malformed_state_of_the_run_is_rejected_and_the_last_good_one_st
         def on_bl(msg: JointState) -> None:
             k = stamp_to_ns(msg.header.stamp) // int(DT * S)
             got[k] = msg.position[0]
-            if k + 1 in states:
-                send(k + 1)
+            if k != order[-1]:
+                send(order[order.index(k) + 1])
         node.create_subscription(JointState, '/baseline/output', on_bl, 100)
         node.create_timer(0.5, lambda: send(0) if not got else None)
 
@@ -335,17 +343,20 @@ def test_item4_a_malformed_state_of_the_run_is_rejected_and_the_last_good_one_st
         with NodeProcesses(params, tmp_path) as graph:
             graph.start('reference')
             graph.start('baseline')
-            wait_until(lambda: len(got) == len(states), 120, 'the baseline to answer 12 states')
+            wait_until(lambda: len(got) == len(states), 120, 'the baseline to answer 11 states')
             wait_until(lambda: any(s.name == 'baseline' and s.values
-                                   and dict((v.key, v.value) for v in s.values)['steps'] == '12'
+                                   and dict((v.key, v.value) for v in s.values)['steps'] == '11'
                                    for _, s in probe.statuses), 30, 'its status')
         status = [s for _, s in probe.statuses if s.name == 'baseline'][-1]
     finally:
         probe.close()
     values = {v.key: v.value for v in status.values}
     assert values['rejected_state'] == '1', values
+    assert values['gaps'] == '1' and values['missing_samples'] == '1', values
+    assert any(s.name == 'baseline' and s.level == DiagnosticStatus.WARN and 'missing' in s.message
+               for _, s in probe.statuses)
     controller = scenario.baseline.make_controller()
-    for k in range(12):
+    for k in order:
         y = np.array(states[4 if k == 5 else k])
         r = reference_value(scenario.reference, k * int(DT * S))
         assert got[k] == controller.step(y, r, DT).u_bl, k
@@ -506,3 +517,32 @@ def test_item7_recorder_sigkill_under_the_supervisor_is_reindexed(tmp_path):
     t, _, _ = bag_columns(bag, '/plant/applied')  # mcap_ros2
     np.testing.assert_array_equal(t, np.arange(len(t)) * int(DT * S))
     assert len(t) > 100
+
+
+# ---- item 8 under the supervisor: the disk fills during a run ---------------------------------
+@pytest.mark.timeout(300)
+def test_item8_disk_full_under_the_supervisor_stops_the_run_with_exit_6(tmp_path):
+    import subprocess
+
+    disk = tmp_path / 'disk'
+    disk.mkdir()
+    out = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=300k', 'tmpfs', str(disk)],
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        pytest.skip(f'cannot mount a tmpfs here ({(out.stderr or out.stdout).strip()})')
+    try:
+        bag = disk / 'bag'
+        with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '600',
+                        '--record', str(bag)) as sup:
+            code = sup.wait(240)
+            text = sup.text()
+            recorder = sup.node_log(RECORDER.name)
+        t, _, _ = bag_columns(bag, '/plant/applied')
+        meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    finally:
+        subprocess.run(['umount', '-l', str(disk)], capture_output=True)
+    assert code == 6, text
+    lines = [ln for ln in recorder.splitlines() if 'no space left on' in ln]
+    assert len(lines) == 1 and 'Traceback' not in recorder, recorder
+    assert 'recorder died (exit code 6' in text and 'no space left' in text, text
+    assert len(t) > 0 and meta['rosbag2_bagfile_information']['message_count'] > len(t)

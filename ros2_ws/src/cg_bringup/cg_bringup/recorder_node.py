@@ -38,7 +38,10 @@ publishers offer (``cg_plant.interfaces.QOS``; a transient-local request also ge
 sent before discovery matched the recorder); a request a publisher cannot match (transient local
 against a volatile publisher) is replaced. The channel records the offers seen when the first
 message arrived. Once every subscription exists the node publishes a DiagnosticStatus
-``recorder`` with message ``ready`` on /diagnostics, then its counts every status period.
+``recorder`` with message ``ready`` on /diagnostics, then its counts every status period, and
+``matched:<topic>`` = the publishers each subscription has matched (at once when they change):
+the graph's publishers are volatile, so the plant starts only once the recorder has matched them
+(``cg_plant.interfaces.MATCHED_KEY``).
 SIGINT / SIGTERM: take what is still queued, then write the summary and metadata.yaml.
 
 Disk full: one line ``no space left on <bag dir> after N messages``, recording stops, the bag is

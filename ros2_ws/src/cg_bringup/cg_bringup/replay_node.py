@@ -105,12 +105,14 @@ _EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8"?>\n'
 
 
 def _fastdds_profile() -> str:
-    """The graph's Fast DDS profile (config/fastdds_graph.xml) plus the replay's writer one."""
+    """Return the graph's Fast DDS profile (config/fastdds_graph.xml) plus the writers' one."""
     from cg_bringup.graph import find_share_file
 
     graph = find_share_file('fastdds_graph.xml')
     text = graph.read_text(encoding='utf-8') if graph is not None else _EMPTY_PROFILES
     return text.replace('</profiles>', _WRITER_PROFILE + '</profiles>')
+
+
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 

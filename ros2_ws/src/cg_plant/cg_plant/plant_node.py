@@ -63,6 +63,9 @@ WATCHDOG_PERIOD_S = 0.02
 #: How long a conflicting node may stay on the graph before it counts: a node that died without
 #: goodbye (SIGKILL) stays listed until its DDS lease expires (4 s with config/fastdds_graph.xml).
 GHOST_GRACE_S = 6.0
+#: Before step 0 the plant watches the graph at least this long (DDS discovery: a recorder or
+#: another graph already on the domain is seen before the plant decides there is none).
+DISCOVERY_S = 1.0
 #: Topics only this graph's own node publishes (the plant: the first two).
 _OWN_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/output',
                '/reference')
@@ -403,6 +406,8 @@ class PlantNode(Node):
                 self._finish(EXIT_OTHER_GRAPH, f'another cg-mrac graph is on {domain_text()} '
                              f'({self._conflict}): not starting; stop it or use another '
                              'ROS_DOMAIN_ID')
+                return
+            if now - self._created_wall < DISCOVERY_S:
                 return
             missing = self._missing_nodes()
             if not missing and self._conflict:
