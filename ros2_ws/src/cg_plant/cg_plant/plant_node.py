@@ -65,7 +65,7 @@ WATCHDOG_PERIOD_S = 0.02
 GHOST_GRACE_S = 6.0
 #: Before step 0 the plant watches the graph at least this long (DDS discovery: a recorder or
 #: another graph already on the domain is seen before the plant decides there is none).
-DISCOVERY_S = 1.0
+DISCOVERY_S = 3.0
 #: Topics only this graph's own node publishes (the plant: the first two).
 _OWN_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/output',
                '/reference')
