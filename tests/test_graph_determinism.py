@@ -1,6 +1,8 @@
 """The node graph (5 processes over DDS, lock-step) gives the in-process simulator's trajectory."""
 from __future__ import annotations
 
+import dataclasses
+
 from cg_bringup.supervisor import run_graph
 from cg_sim.scenario import SCENARIOS
 from cg_sim.simulator import simulate
@@ -54,3 +56,30 @@ def test_graph_with_servo_and_delay_matches_simulate(tmp_path):
     assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
     plain = simulate(scenario.replace(plant={'servo_enabled': False, 'input_delay_s': 0.0}))
     assert np.max(np.abs(sim.alpha - plain.alpha)) > 1e-3  # the servo and delay acted
+
+
+@pytest.mark.timeout(900)
+def test_graph_with_the_input_aware_law_matches_simulate(tmp_path):
+    # normalised_nominal reads u_{k-1} from /plant/applied: the MRAC node must pair each state
+    # with the record of the previous step, with sensor noise, as simulate() does.
+    scenario = SCENARIOS['fig3_aft'].replace(
+        law='normalised_nominal', duration_s=10.0, reference={'period_s': 2.0},
+        plant={'noise_alpha_rad': 5e-4, 'noise_q_rad_s': 2e-3, 'seed': 4},
+        mrac={'gamma_n': 20.0})
+    assert scenario.mrac.adapt_filter_tau_s == 0.03  # the law's own tuning, not the paper's
+    probe = Probe(('/plant/applied',))
+    try:
+        code = run_graph(scenario, log_dir=tmp_path, sets=[f'plant.wait_for={PROBE_NAME}',
+                                                           'plant.mrac_timeout_s=60.0'])
+        t_ns, alpha = probe.column('/plant/applied', 'alpha_true')
+    finally:
+        probe.close()
+    assert code == 0, (tmp_path / 'plant.log').read_text()
+    assert len(t_ns) == scenario.n_steps
+    sim = simulate(scenario)
+    assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
+    assert np.max(np.abs(sim.u_ad)) > 1e-4  # it adapted
+    # without the input term the same run differs: the record of u_{k-1} mattered
+    other = simulate(scenario.replace(law='normalised', mrac=dataclasses.asdict(scenario.mrac)))
+    assert np.max(np.abs(other.alpha - sim.alpha)) > 1e-6
+    assert 'u_prev_missing' not in (tmp_path / 'mrac.log').read_text()

@@ -18,7 +18,8 @@ Robustness study of the adaptive laws: grids / random samples, classified, mappe
     study grid --laws paper normalised --gammas 10 100 1000 --epsilons 0.01 0.02 \\
                --amplitudes 0.002 0.02 0.2 --duration 400 --out study_out/paper
     study sample --n 500 --laws paper --gamma-range 1 1000 --epsilon-range 0.001 0.1 ...
-    study headline --law normalised --gamma 2 --epsilon 0.2 --out study_out/headline
+    study headline --out study_out/headline     (the recommended law and tuning, 20 noise seeds)
+    study headline --law normalised --gamma 2 --epsilon 0.2 --out study_out/headline_normalised
     study margin --laws paper --gammas 100 1000 --epsilons 0.02 --out study_out/margin
     study maps --out study_out/paper        (re-draw the maps of saved results)
 
@@ -53,16 +54,22 @@ from cg_common.cli import OneLineParser
 from cg_common.errors import ParameterError
 from cg_common.settings import with_changes
 from cg_common.validation import check_scalar, float_from_text
-from cg_mrac.laws import LAWS
+from cg_mrac.laws import law_settings, LAWS
 from cg_mrac.settings import MracSettings
 from cg_plant.plant_settings import ADMIRE_SERVO
 import numpy as np
 
-__all__ = ['HEADLINE_AMPLITUDES', 'headline_cases', 'headline_verdict', 'main', 'margin_table',
-           'summary']
+__all__ = ['HEADLINE_AMPLITUDES', 'HEADLINE_LAW', 'HEADLINE_SEEDS', 'headline_cases',
+           'headline_rows', 'headline_verdict', 'main', 'margin_table', 'summary']
 
-#: Seven amplitudes from 0.002 to 0.2 rad (100x), log spaced.
-HEADLINE_AMPLITUDES = tuple(float(a) for a in np.round(np.geomspace(0.002, 0.2, 7), 6))
+#: The headline's command amplitudes (rad): 0.002 to 0.2 (100x).
+HEADLINE_AMPLITUDES = (0.002, 0.005, 0.02, 0.05, 0.1, 0.2)
+#: The recommended law: ``study headline`` runs it, with its own tuning, when given no law.
+HEADLINE_LAW = 'normalised_nominal'
+#: Noise seeds of every noisy headline case (the worst one is reported).
+HEADLINE_SEEDS = 20
+#: A c.g. drift or store release must be back within the bound this long after it (s).
+RECOVERY_LIMIT_S = 30.0
 
 
 def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
@@ -106,9 +113,11 @@ def _check_args(args: argparse.Namespace) -> None:
     check_scalar('--drift-tol', args.drift_tol, lo=0.0)
     check_scalar('--scheduler-timeout-s', args.scheduler_timeout_s, lo=0.0, lo_open=True)
     if args.cmd == 'headline':
-        check_scalar('--gamma', args.gamma, lo=0.0)
-        check_scalar('--epsilon', args.epsilon, lo=0.0)
+        for name in ('gamma', 'epsilon'):
+            if getattr(args, name) is not None:
+                check_scalar(f'--{name}', getattr(args, name), lo=0.0)
         check_scalar('--long', args.long, lo=STUDY_DT_S)
+        _count('--seeds', args.seeds, 1)
         return
     for level in args.noise:
         check_scalar('--noise', level, lo=0.0)
@@ -117,6 +126,7 @@ def _check_args(args: argparse.Namespace) -> None:
                              f'found {args.duration}')
     check_scalar('--period', args.period, lo=0.0, lo_open=True, hi=1.0e5)
     if args.cmd == 'grid':
+        _count('--seeds', args.seeds, 1)
         for g in args.gammas:
             check_scalar('--gammas', g, lo=0.0)
         for e in args.epsilons:
@@ -209,47 +219,92 @@ def _margin(args: argparse.Namespace) -> int:
     return 0
 
 
-def headline_cases(law: str, gamma: float, epsilon: float, extra: dict[str, Any] | None = None,
-                   amplitudes: Sequence[float] = HEADLINE_AMPLITUDES, long_s: float = 1000.0,
-                   seed: int = 0) -> list[Case]:
-    """
-    Build the headline cases of one law and tuning.
+def headline_tuning(law: str, gamma: float | None = None,
+                    epsilon: float | None = None) -> tuple[float, float, dict[str, Any]]:
+    """Return (gamma, epsilon, further settings): the law's own tuning where not given."""
+    cfg = law_settings(law)
+    own_gamma, own_eps = ((cfg.gamma_n, cfg.epsilon_n) if LAWS[law].normalised
+                          else (cfg.gamma_z, cfg.epsilon))
+    extra = {k: v for k, v in LAWS[law].tuning.items()
+             if k not in ('gamma_n', 'epsilon_n', 'gamma_z', 'gamma_r', 'gamma_i', 'epsilon')}
+    return (own_gamma if gamma is None else gamma, own_eps if epsilon is None else epsilon,
+            extra)
 
-    Aft c.g. to ``long_s`` and forward c.g. to 200 s at every amplitude, noise off and on; c.g.
-    drift (400 s) and store release (300 s) at the smallest, 0.05 and the largest amplitude.
+
+def headline_cases(law: str = HEADLINE_LAW, gamma: float | None = None,
+                   epsilon: float | None = None, extra: dict[str, Any] | None = None,
+                   amplitudes: Sequence[float] = HEADLINE_AMPLITUDES, long_s: float = 1000.0,
+                   seed: int = 0, seeds: int = HEADLINE_SEEDS) -> list[Case]:
     """
-    ex = tuple(sorted((extra or {}).items()))
+    Build the headline cases of one law and tuning (its own where ``gamma``/``epsilon`` are None).
+
+    At every amplitude: aft c.g. to ``long_s``, forward c.g. to 200 s, c.g. drift 0 -> 1 over
+    0-300 s (400 s) and store release at 100 s (300 s); without noise (``seed``) and with
+    noise level 1 over ``seeds`` seeds from ``seed`` on.
+    """
+    gamma, epsilon, own = headline_tuning(law, gamma, epsilon)
+    ex = tuple(sorted({**own, **(extra or {})}.items()))
+    runs = (('aft', long_s), ('forward', 200.0), ('drift', 400.0), ('step', 300.0))
     cases = []
-    for noise in (0.0, 1.0):
+    for noise, seed_list in ((0.0, [seed]), (1.0, range(seed, seed + seeds))):
         for a in amplitudes:
-            cases.append(Case(law, gamma, epsilon, a, 'aft', noise, long_s, seed=seed, extra=ex))
-            cases.append(Case(law, gamma, epsilon, a, 'forward', noise, 200.0, seed=seed,
-                              extra=ex))
-        for a in (amplitudes[0], 0.05, amplitudes[-1]):
-            cases.append(Case(law, gamma, epsilon, a, 'drift', noise, 400.0, seed=seed, extra=ex))
-            cases.append(Case(law, gamma, epsilon, a, 'step', noise, 300.0, seed=seed, extra=ex))
+            for cg, duration in runs:
+                cases += [Case(law, gamma, epsilon, a, cg, noise, duration, seed=s, extra=ex)
+                          for s in seed_list]
     return cases
 
 
+def _row_ok(r: dict[str, Any], target: float) -> bool:
+    if r['cg'] == 'aft':
+        return (r['status'] == 'converged' and r['reduction_200'] >= target
+                and r['reduction_end'] >= target)
+    if r['cg'] == 'forward':
+        return r['status'] != 'unstable' and r['rms_vs_baseline_pct'] < 1.0
+    return r['status'] != 'unstable' and r['recovery_s'] <= RECOVERY_LIMIT_S
+
+
+def headline_rows(rows: Sequence[dict[str, Any]], target: float = 5.0) -> list[dict[str, Any]]:
+    """
+    One row per (c.g., noise, amplitude): the worst seed of each measure.
+
+    ``seeds``: how many runs; ``failed``: how many of them miss the requirement; ``status``
+    the worst class (unstable > pinned > drifting > converged); reductions the smallest, RMS vs
+    baseline and recovery the largest over the seeds.
+    """
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r['cg'], r['noise'], r['amplitude_rad']), []).append(r)
+    out = []
+    for (cg, noise, amp), rs in groups.items():
+        out.append({'cg': cg, 'noise': noise, 'amplitude_rad': amp, 'seeds': len(rs),
+                    'failed': sum(not _row_ok(r, target) for r in rs),
+                    'status': min((r['status'] for r in rs), key=STATUSES.index),
+                    'reduction_200': min(r['reduction_200'] for r in rs),
+                    'reduction_end': min(r['reduction_end'] for r in rs),
+                    'rms_vs_baseline_pct': max(r['rms_vs_baseline_pct'] for r in rs),
+                    'recovery_s': max(r['recovery_s'] for r in rs)})
+    return sorted(out, key=lambda r: (list(CG_MOTIONS).index(r['cg']), r['noise'],
+                                      r['amplitude_rad']))
+
+
 def headline_verdict(rows: Sequence[dict[str, Any]], target: float = 5.0) -> tuple[str, bool]:
-    """Markdown table of the headline rows and whether every requirement holds."""
-    lines = ['| c.g. | noise | amplitude (rad) | class | reduction @200 s | reduction @end | '
-             'RMS vs baseline (% amp) | recovery (s) | ok |', '|---|---|---:|---|---:|---:|---:|'
-             '---:|---|']
+    """
+    Markdown table of the headline (worst seed per line) and whether every run meets it.
+
+    aft: converged and >= ``target`` x error reduction at 200 s and at the end; forward:
+    RMS(adaptive - baseline only) < 1 % of the amplitude; drift and step: back within the
+    bound <= RECOVERY_LIMIT_S after the end of the drift / the release. None unstable.
+    """
+    lines = ['| c.g. | noise | amplitude (rad) | seeds | worst class | reduction @200 s | '
+             'reduction @end | RMS vs baseline (% amp) | recovery (s) | runs failing | ok |',
+             '|---|---|---:|---:|---|---:|---:|---:|---:|---:|---|']
     all_ok = True
-    for r in sorted(rows, key=lambda r: (list(CG_MOTIONS).index(r['cg']), r['noise'],
-                                         r['amplitude_rad'])):
-        if r['cg'] == 'aft':
-            ok = (r['status'] == 'converged' and r['reduction_200'] >= target
-                  and r['reduction_end'] >= target)
-        elif r['cg'] == 'forward':
-            ok = r['status'] != 'unstable' and r['rms_vs_baseline_pct'] < 1.0
-        else:
-            ok = r['status'] != 'unstable' and math.isfinite(r['recovery_s'])
+    for r in headline_rows(rows, target):
+        ok = r['failed'] == 0
         all_ok &= ok
-        lines.append(f"| {r['cg']} | x{r['noise']:g} | {r['amplitude_rad']:g} | {r['status']} | "
-                     f"{r['reduction_200']:.1f} | {r['reduction_end']:.1f} | "
-                     f"{r['rms_vs_baseline_pct']:.3f} | {r['recovery_s']:.0f} | "
+        lines.append(f"| {r['cg']} | x{r['noise']:g} | {r['amplitude_rad']:g} | {r['seeds']} | "
+                     f"{r['status']} | {r['reduction_200']:.1f} | {r['reduction_end']:.1f} | "
+                     f"{r['rms_vs_baseline_pct']:.3f} | {r['recovery_s']:.0f} | {r['failed']} | "
                      f"{'yes' if ok else 'NO'} |")
     return '\n'.join(lines), all_ok
 
@@ -306,6 +361,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument('--gammas', nargs='+', type=float, required=True)
     g.add_argument('--epsilons', nargs='+', type=float, required=True)
     g.add_argument('--amplitudes', nargs='+', type=float, required=True)
+    g.add_argument('--seeds', type=int, default=1, help='noise seeds per noisy case (from '
+                   '--seed on)')
     _common(g)
     s = sub.add_parser('sample', help='random (log-uniform) samples')
     _space(s)
@@ -315,10 +372,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--amplitude-range', nargs=2, type=float, default=[0.002, 0.2])
     _common(s)
     h = sub.add_parser('headline', help='the scale-invariance target for one law and tuning')
-    h.add_argument('--law', required=True, choices=sorted(LAWS))
-    h.add_argument('--gamma', type=float, required=True)
-    h.add_argument('--epsilon', type=float, required=True)
+    h.add_argument('--law', default=HEADLINE_LAW, choices=sorted(LAWS),
+                   help=f'adaptive law (default: the recommended {HEADLINE_LAW})')
+    h.add_argument('--gamma', type=float, default=None,
+                   help="adaptation gain (default: the law's own)")
+    h.add_argument('--epsilon', type=float, default=None, help="dead zone (default: the law's "
+                   'own)')
     h.add_argument('--long', type=float, default=1000.0, help='aft-c.g. run length (s)')
+    h.add_argument('--seeds', type=int, default=HEADLINE_SEEDS,
+                   help='noise seeds per noisy case (the worst is reported)')
     _common(h)
     d = sub.add_parser('margin', help='time-delay margin of baseline only and of laws, tunings')
     d.add_argument('--laws', nargs='*', default=[], choices=sorted(LAWS))
@@ -380,14 +442,14 @@ def _run(args: argparse.Namespace) -> int:
     extra = _parse_set(args.set)
     if args.cmd == 'grid':
         cases = grid_cases(args.laws, args.gammas, args.epsilons, args.amplitudes, args.cg,
-                           args.noise, args.duration, extra, args.seed, args.period)
+                           args.noise, args.duration, extra, args.seed, args.period, args.seeds)
     elif args.cmd == 'sample':
         cases = sample_cases(args.n, args.laws, tuple(args.gamma_range),
                              tuple(args.epsilon_range), tuple(args.amplitude_range), args.cg,
                              args.noise, args.duration, extra, args.seed, args.period)
     else:
         cases = headline_cases(args.law, args.gamma, args.epsilon, extra, long_s=args.long,
-                               seed=args.seed)
+                               seed=args.seed, seeds=args.seeds)
     th = Thresholds(bound_rel=args.bound_rel, drift_tol=args.drift_tol)
     rows = run_study(cases, args.out, jobs=args.jobs, scheduler=args.scheduler,
                      batch_size=args.batch_size, thresholds=th, progress=not args.no_progress,
@@ -404,7 +466,7 @@ def _run(args: argparse.Namespace) -> int:
         table, ok = headline_verdict(rows)
         (args.out / 'headline.md').write_text(table + '\n')
         print(table)
-        print(f'headline target {"MET" if ok else "NOT met"}')
+        print(f'headline target {"met" if ok else "not met"}')
         return 0 if ok else 1
     return 0
 

@@ -35,7 +35,7 @@ from typing import Any, Iterable, Sequence
 
 from cg_common.errors import ParameterError
 from cg_common.validation import check_scalar
-from cg_mrac.laws import LAWS
+from cg_mrac.laws import law_settings, LAWS
 from cg_mrac.settings import MracSettings
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.reference import ReferenceSettings
@@ -59,8 +59,9 @@ CG_MOTIONS: dict[str, dict[str, Any]] = {
 }
 #: Sample time of every study run (s): the plant's default.
 STUDY_DT_S = PlantSettings().dt_s
-#: Time of the c.g. event a recovery time is counted from (s).
-CG_EVENT_S = {'aft': 0.0, 'forward': 0.0, 'drift': 0.0, 'step': 100.0}
+#: Time of the c.g. event a recovery time is counted from (s): the store release, the end of
+#: the drift (the plant keeps changing until then).
+CG_EVENT_S = {'aft': 0.0, 'forward': 0.0, 'drift': 300.0, 'step': 100.0}
 
 
 @dataclass(frozen=True)
@@ -138,7 +139,7 @@ class Case:
         if unknown:
             raise ParameterError(f'bad MRAC setting in extra {dict(self.extra)}: unknown name(s) '
                                  f'{unknown}; expected some of {sorted(known)}')
-        return MracSettings(**changes)
+        return law_settings(self.law, **changes)
 
     def _plant(self, cg: str, noise: float) -> PlantSettings:
         return PlantSettings(**CG_MOTIONS[cg], noise_alpha_rad=noise * NOISE_STD[0],
@@ -172,14 +173,15 @@ def grid_cases(laws: Sequence[str], gammas: Sequence[float], epsilons: Sequence[
                amplitudes: Sequence[float], cgs: Sequence[str] = ('aft',),
                noises: Sequence[float] = (0.0,), duration_s: float = 200.0,
                extra: dict[str, Any] | None = None, seed: int = 0,
-               period_s: float = 20.0) -> list[Case]:
-    """Every combination of the given values (full factorial grid)."""
+               period_s: float = 20.0, seeds: int = 1) -> list[Case]:
+    """Every combination of the given values (full factorial grid); noisy cases ``seeds`` times."""
     ex = _extra_pairs(extra)
     return [Case(law=law, gamma=float(g), epsilon=float(e), amplitude_rad=float(a), cg=cg,
                  noise=float(nz), duration_s=float(duration_s), period_s=float(period_s),
-                 seed=seed, extra=ex)
+                 seed=s, extra=ex)
             for law, g, e, a, cg, nz in itertools.product(laws, gammas, epsilons, amplitudes,
-                                                          cgs, noises)]
+                                                          cgs, noises)
+            for s in (range(seed, seed + seeds) if nz > 0 else (seed,))]
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float, n: int) -> np.ndarray:

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Sequence
 
-from cg_mrac.design import design_mrac
+from cg_mrac.design import design_mrac, nominal_loop
 from cg_mrac.laws import make_law
 from cg_plant.actuator import chain_row, chain_step, delay_split
 from cg_plant.admire import pitch_model
@@ -211,7 +211,8 @@ def _law_arrays(scenarios: Sequence[Scenario], design) -> dict[str, np.ndarray]:
     """Per-scenario law parameters, read from the law objects (structure and gains)."""
     cols: dict[str, list] = {k: [] for k in (
         'gz', 'gr', 'gi', 'eps', 'm0sq', 'norm', 'mask0', 'mask1', 'kr', 'ki', 'kz_max',
-        'kr_max', 'ki_max', 'eps_p', 'adapt', 'on', 'mod', 'sigma', 'tau')}
+        'kr_max', 'ki_max', 'eps_p', 'adapt', 'on', 'mod', 'sigma', 'tau', 'uin', 'eps_a',
+        'nomref', 'nf_k', 'nf_win')}
     for sc in scenarios:
         law = make_law(sc.law, sc.mrac, design)
         cfg = law.settings
@@ -223,7 +224,10 @@ def _law_arrays(scenarios: Sequence[Scenario], design) -> dict[str, np.ndarray]:
                          ('kr_max', cfg.kr_max), ('ki_max', cfg.ki_max), ('eps_p', cfg.eps_p),
                          ('adapt', cfg.adaptation_enabled and sc.mrac_enabled),
                          ('on', sc.mrac_enabled), ('mod', _MODS[cfg.modification]),
-                         ('sigma', cfg.sigma), ('tau', cfg.adapt_filter_tau_s)):
+                         ('sigma', cfg.sigma), ('tau', cfg.adapt_filter_tau_s),
+                         ('uin', law.uses_input), ('eps_a', cfg.epsilon_a),
+                         ('nomref', law.nominal_reference), ('nf_k', cfg.noise_floor_k),
+                         ('nf_win', cfg.noise_window_s)):
             cols[key].append(val)
     return {k: np.array(v) for k, v in cols.items()}
 
@@ -362,6 +366,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     T10, T11 = float(d.T[1, 0]), float(d.T[1, 1])
     PB0, PB1 = float(d.PB[0]), float(d.PB[1])
     sgn = float(d.sgn_lambda)
+    b_force = float(d.b_force)
     Am, Bm = zoh(d.A_m, d.B_m, dt_s)
     L = _law_arrays(scs, d)
     adapt_any = bool(L['adapt'].any())
@@ -427,6 +432,22 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     filt = L['tau'] > 0.0
     any_filt = bool(filt.any())
     f_pole = np.array([math.exp(-dt_s / t) if t > 0.0 else 0.0 for t in L['tau']])
+    uin = L['uin'].astype(bool)
+    any_uin = bool(uin.any())
+    u_prev = np.zeros(B)  # the elevator applied over the previous sample (input-aware laws)
+    eps_a = L['eps_a']
+    any_eps_a = bool((eps_a != 0.0).any())
+    nomref = L['nomref'].astype(bool)
+    any_nomref = bool(nomref.any())
+    loop = nominal_loop(dt_s)
+    NOM = np.zeros((6, B))  # nominal-loop reference model (laws with nominal_reference)
+    nf = (L['nf_k'] > 0.0) & filt
+    any_nf = bool(nf.any())
+    nf_k = L['nf_k']
+    nf_b = np.exp(-dt_s / L['nf_win'])
+    nf_gain = (1.0 - f_pole) / (1.0 + f_pole)
+    NV = np.zeros(B)  # running mean of |e - e_filtered|^2 (noise_floor_k > 0)
+    NW = np.zeros(B)  # the same mean of 1 (NV / NW is unbiased from the first sample)
 
     shape = (B, n_win)
     acc = {k: np.zeros(shape) for k in ('sq_nominal', 'sq_baseline', 'sq_e', 'n_adapt',
@@ -505,8 +526,14 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
             integ = integ + dt_s * (y0 - REF[0])
             # MRAC (AdaptiveLaw.step)
             zm0, zm1 = REF[2], REF[3]
+            if any_nomref:
+                zn = loop.G @ NOM
+                zm0 = np.where(nomref, zn[0], zm0)
+                zm1 = np.where(nomref, zn[1], zm1)
             z0 = y0
             z1 = T10 * y0 + T11 * y1
+            if any_uin:
+                z1 = np.where(uin, z1 + b_force * u_prev, z1)
             e0 = z0 - zm0
             e1 = z1 - zm1
             e2 = e0 * e0 + e1 * e1
@@ -522,6 +549,13 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 ea_norm = np.where(filt, np.sqrt(ea0 * ea0 + ea1 * ea1), e_norm)
             else:
                 ea0, ea1, ea_norm, za0, za1, ra = e0, e1, e_norm, z0, z1, r
+            floor = eps_a
+            if any_nf:  # AdaptiveLaw: the noise-aware floor of the dead zone
+                dd0 = e0 - ea0
+                dd1 = e1 - ea1
+                NV = np.where(nf, nf_b * NV + (1.0 - nf_b) * (dd0 * dd0 + dd1 * dd1), 0.0)
+                NW = np.where(nf, nf_b * NW + (1.0 - nf_b), 1.0)
+                floor = np.where(nf, eps_a + nf_k * np.sqrt(NV / NW * nf_gain), eps_a)
             u_ad = -(Kz0 * z0 + Kz1 * z1)
             if any_kr:
                 u_ad = u_ad + Kr * r
@@ -530,11 +564,12 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
             if all_norm:
                 m2 = m0sq + (za0 * za0 + za1 * za1) + ra * ra
                 m = np.sqrt(m2)
-                in_dz = ea_norm / m <= eps
+                in_dz = ea_norm / m <= (eps + floor / m if any_eps_a or any_nf else eps)
             elif any_norm:
                 m2 = np.where(norm, m0sq + (za0 * za0 + za1 * za1) + ra * ra, 1.0)
                 m = np.sqrt(m2)
-                in_dz = np.where(norm, ea_norm / m, ea_norm) <= eps
+                in_dz = np.where(norm, ea_norm / m, ea_norm) <= (
+                    np.where(norm, eps + floor / m, eps) if any_eps_a or any_nf else eps)
             else:
                 m2 = m = None
                 in_dz = ea_norm <= eps
@@ -592,6 +627,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 xi = np.where(use_ki, xi + dt_s * (y0 - r), 0.0)
             # both reference models (x_ref and z_m) advance: [x_ref; z_m] = M [x_ref; z_m] + b r
             REF = M_ref @ REF + b_ref[:, None] * r
+            if any_nomref:
+                NOM = loop.M @ NOM + loop.b[:, None] * r
             # plant (PitchPlant.step)
             u = u_bl + u_ad
             if has_lim_any:
@@ -610,6 +647,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 x0, x1 = p[0] * x0 + p[1] * x1 + p[4] * u, p[2] * alpha + p[3] * x1 + p[5] * u
             b_alpha[j] = alpha
             b_u[j] = u
+            u_prev = u
             b_e2[j] = e2
             if record:
                 hist['alpha'][:, k], hist['q'][:, k] = alpha, q
@@ -630,11 +668,14 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         if bad.any():
             frozen |= bad
             t_frozen[bad] = c1 * dt_s
-            for arr in (x0, x1, integ, Kz0, Kz1, Kr, Ki, xi, dlt):
+            for arr in (x0, x1, integ, Kz0, Kz1, Kr, Ki, xi, dlt, u_prev):
                 arr[bad] = 0.0
             REF[:, bad] = 0.0
+            NOM[:, bad] = 0.0
             H[:, bad] = 0.0
             FLT[:, bad] = 0.0
+            NV[bad] = 0.0
+            NW[bad] = 0.0
             max_alpha[bad] = np.inf
             max_u[bad] = np.inf
             adapt = adapt & ~bad

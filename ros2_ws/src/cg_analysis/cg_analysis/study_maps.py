@@ -13,13 +13,17 @@
 # limitations under the License.
 
 """
-PNG maps of a study: error reduction and run class over (gamma, amplitude) and (gamma, epsilon).
+PNG maps of a study: error reduction and run class over two of its dimensions.
+
+(gamma, amplitude), (gamma, epsilon) and, for one tuning, (amplitude, noise level): where >= 5x
+stops (the frontier).
 
 Each cell's colour is log10 of the error reduction (baseline-only period RMS / adaptive, at the
 end of the run), its text the reduction and the run class letter (U unstable, P pinned,
 D drifting, C converged). The (gamma, epsilon) map shows, per tuning, the worst case over all
 amplitudes (the scale-invariance question: does ONE tuning serve every amplitude?); the
-(gamma, amplitude) map is drawn at the epsilon whose worst case is best.
+(gamma, amplitude) map is drawn at the epsilon whose worst case is best. The (amplitude, noise)
+map shows the worst case over the noise seeds and outlines the cells with >= 5x and converged.
 """
 from __future__ import annotations
 
@@ -69,7 +73,8 @@ def best_epsilon(rows: Sequence[dict[str, Any]]) -> float:
     return max(score, key=lambda e: (score[e], -e))
 
 
-def _draw(path: Path, xs, ys, red, cls, xlabel: str, ylabel: str, title: str) -> None:
+def _draw(path: Path, xs, ys, red, cls, xlabel: str, ylabel: str, title: str,
+          frontier: float | None = None) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -86,6 +91,9 @@ def _draw(path: Path, xs, ys, red, cls, xlabel: str, ylabel: str, title: str) ->
                         color='k' if cls[j, i] != 'unstable' else 'w')
             if cls[j, i] == 'unstable':
                 ax.add_patch(plt.Rectangle((i - 0.5, j - 0.5), 1, 1, color='k'))
+            elif frontier is not None and cls[j, i] == 'converged' and red[j, i] >= frontier:
+                ax.add_patch(plt.Rectangle((i - 0.45, j - 0.45), 0.9, 0.9, fill=False,
+                                           edgecolor='k', linewidth=1.5))
     ax.set_xticks(range(len(xs)), [f'{v:g}' for v in xs], rotation=45)
     ax.set_yticks(range(len(ys)), [f'{v:g}' for v in ys])
     ax.set_xlabel(xlabel)
@@ -123,5 +131,20 @@ def write_maps(rows: Sequence[dict[str, Any]], out_dir: Path) -> list[Path]:
             p = out_dir / f'map_gamma_amplitude_{tag}.png'
             _draw(p, xs, ys, red, cls, 'gamma', 'amplitude (rad)',
                   f'{desc}, epsilon {eps:g}')
+            paths.append(p)
+    by_tuning: dict[tuple, list] = {}
+    for r in rows:
+        by_tuning.setdefault((r['law'], r['gamma'], r['epsilon'], r['extra'], r['cg'],
+                              r['duration_s']), []).append(r)
+    for (law, g, eps, _, cg, dur), sub in sorted(by_tuning.items()):
+        if len({r['noise'] for r in sub}) > 1 and len({r['amplitude_rad'] for r in sub}) > 1:
+            xs, ys, red, cls = cell_grid(sub, 'amplitude_rad', 'noise')
+            p = out_dir / f'map_amplitude_noise_{law}_g{g:g}_e{eps:g}_{cg}_{dur:g}s.png'
+            seeds = max(len({r['seed'] for r in sub if r['noise'] == n})
+                        for n in {r['noise'] for r in sub})
+            _draw(p, xs, ys, red, cls, 'amplitude (rad)', 'noise level (x 0.0005 rad, '
+                  '0.002 rad/s)', f'law {law}, gamma {g:g}, epsilon {eps:g}, c.g. {cg}, '
+                  f'{dur:g} s\nworst of {seeds} seeds; outlined: converged and >= 5x',
+                  frontier=5.0)
             paths.append(p)
     return paths

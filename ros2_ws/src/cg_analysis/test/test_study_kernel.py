@@ -44,6 +44,16 @@ MIXED = [
     BASE.replace(reference={'profile': 'doublet', 'period_s': 1.5}, baseline={'k_i': 2.0},
                  mrac={'gamma_z': 3000., 'gamma_r': 3000., 'kz_max': 0.1, 'kr_max': 0.02,
                        'epsilon': 0.0, 'adapt_filter_tau_s': 0.02}),
+    BASE.replace(law='normalised_nominal', plant=dict(NOISE, seed=7, u_limit_rad=0.04),
+                 mrac={'gamma_n': 5.0, 'epsilon_n': 0.05, 'epsilon_a': 0.001}),
+    BASE.replace(law='normalised_nominal', plant={'cg_schedule': 'step', 'cg_t_start_s': 1.0},
+                 mrac={'gamma_n': 20.0, 'epsilon_n': 0.02, 'adapt_filter_tau_s': 0.03,
+                       'modification': 'e', 'sigma': 0.5}),
+    BASE.replace(law='normalised_nominal', plant=dict(NOISE, seed=9),
+                 mrac={'gamma_n': 10.0, 'noise_floor_k': 3.0, 'noise_window_s': 0.3}),
+    BASE.replace(law='normalised', plant=dict(NOISE, seed=11),
+                 mrac={'gamma_n': 5.0, 'epsilon_n': 0.05, 'adapt_filter_tau_s': 0.02,
+                       'noise_floor_k': 2.0, 'epsilon_a': 0.0002}),
 ]
 FIELDS = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'e_norm', 'in_deadzone',
           'projecting', 'K_r')
@@ -64,6 +74,8 @@ CHAINED = [
     BASE.replace(plant=dict(SERVO, u_limit_rad=0.05, input_delay_s=0.01), reference=BIG,
                  mrac_enabled=False),
     BASE.replace(plant={'u_limit_rad': 0.02}),
+    BASE.replace(plant=dict(SERVO, input_delay_s=0.0137, servo_limit_rad=0.03), reference=BIG,
+                 law='normalised_nominal', mrac={'gamma_n': 20.0, 'epsilon_n': 0.02}),
 ]
 
 

@@ -48,7 +48,7 @@ from cg_common.node_settings import RunIdSettings, SampleTimeSettings, StateInpu
 from cg_common.rt_settings import RtSettings
 from cg_common.settings import setting_specs
 from cg_common.validation import float_from_text
-from cg_mrac.laws import MracNodeSettings
+from cg_mrac.laws import LAWS, MracNodeSettings
 from cg_mrac.settings import MracSettings
 from cg_plant.node_settings import MODES, PlantNodeSettings
 from cg_plant.plant_settings import PlantSettings
@@ -383,6 +383,7 @@ def build_params(*, params_file: str | os.PathLike | None = None,
         node, name, value = _parse_set(item)
         overlay.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY][name] = value
     params = _merge(params, overlay)
+    _law_tuning(params, overlay)
     extra: dict[str, Any] = {}
     if mode is not None:
         if mode not in MODES:
@@ -414,6 +415,24 @@ def build_params(*, params_file: str | os.PathLike | None = None,
                 params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]['newest_state_only'] = True
     validate_params(params)
     return params
+
+
+def _law_tuning(params: dict, overlay: Mapping) -> None:
+    """
+    Start a law with its own tuning (``LAWS[law].tuning``) where a parameter is the shared default.
+
+    The file lists the shared defaults; a ``--set`` or a value changed in the file wins.
+    """
+    node = NODE_NAMES['mrac']
+    values = params.get(node, {}).get(_PARAMS_KEY, {})
+    law = values.get('law', MracNodeSettings().law)
+    if law not in LAWS:
+        return  # validate_params names the bad law
+    shared = MracSettings()
+    mine = overlay.get(node, {_PARAMS_KEY: {}})[_PARAMS_KEY]
+    for name, value in LAWS[law].tuning.items():
+        if name not in mine and values.get(name, getattr(shared, name)) == getattr(shared, name):
+            params.setdefault(node, {_PARAMS_KEY: {}})[_PARAMS_KEY][name] = value
 
 
 def validate_params(params: Mapping) -> None:

@@ -61,6 +61,9 @@ mrac:
     ki_max: 1.0
     gamma_n: 2.0
     epsilon_n: 0.2
+    epsilon_a: 0.0
+    noise_floor_k: 0.0
+    noise_window_s: 2.0
     m0: 0.002
     modification: none
     sigma: 0.0

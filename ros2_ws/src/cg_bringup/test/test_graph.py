@@ -294,3 +294,28 @@ def test_a_number_for_a_string_parameter_is_its_text():
     assert params['mrac']['ros__parameters']['cpu_affinity'] == '0,1'
     with pytest.raises(ParameterError, match='cpu_affinity must be comma-separated CPU numbers'):
         graph.build_params(sets=['plant.cpu_affinity=one'])
+
+
+def test_a_law_with_its_own_tuning_starts_from_it():
+    """--set mrac.law=normalised_nominal: its tuning replaces the file's shared defaults."""
+    from cg_mrac.laws import law_settings, LAWS
+    own = LAWS['normalised_nominal'].tuning
+    assert own  # the law has a tuning of its own
+    mrac = graph.build_params(sets=['mrac.law=normalised_nominal'])['mrac']['ros__parameters']
+    assert {k: mrac[k] for k in own} == own
+    # a --set still wins, and so does a value the file changed
+    mrac = graph.build_params(sets=['mrac.law=normalised_nominal',
+                                    'mrac.gamma_n=9.0'])['mrac']['ros__parameters']
+    assert mrac['gamma_n'] == 9.0 and mrac['epsilon_n'] == own['epsilon_n']
+    # the paper law keeps the shared defaults
+    mrac = graph.build_params()['mrac']['ros__parameters']
+    assert mrac['gamma_n'] == law_settings('paper').gamma_n
+    # a scenario carries its law's settings whole
+    sc = SCENARIOS['fig3_aft'].replace(law='normalised_nominal')
+    assert sc.mrac == law_settings('normalised_nominal')
+    mrac = graph.build_params(scenario=sc)['mrac']['ros__parameters']
+    assert {k: mrac[k] for k in own} == own
+    assert Scenario.from_dict(sc.to_dict()) == sc
+    assert Scenario(law='normalised_nominal').mrac == sc.mrac
+    changed = SCENARIOS['fig3_aft'].replace(law='normalised_nominal', mrac={'gamma_n': 4.0})
+    assert changed.mrac == law_settings('normalised_nominal', gamma_n=4.0)

@@ -44,7 +44,7 @@ import math
 
 from cg_common.settings import setting, validate_settings, with_changes
 from cg_common.validation import as_finite_array, check_scalar
-from cg_mrac.design import design_mrac, MracDesign
+from cg_mrac.design import design_mrac, MracDesign, nominal_loop, NominalLoop
 from cg_mrac.projection import euler_step
 from cg_mrac.settings import MracSettings
 from cg_plant.plant import zoh
@@ -52,7 +52,7 @@ import numpy as np
 
 __all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'IntegralMrac', 'MracNodeSettings',
            'MracOutput', 'MracState', 'NormalisedAlphaOnlyMrac', 'NormalisedIntegralMrac',
-           'NormalisedMrac', 'PaperMrac', 'make_law']
+           'NormalisedMrac', 'NormalisedNominalMrac', 'PaperMrac', 'law_settings', 'make_law']
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,11 @@ class MracState:
     The law's whole state: gains, the reference-model state z_m and the integral x_i.
 
     K_z (2,), K_r, K_i are the adaptive gains; x_i = int (alpha - r) dt (rad s, integral laws);
-    filt (5,) the low-passed [e, z, r] the adaptation uses (adapt_filter_tau_s > 0).
+    filt (5,) the low-passed [e, z, r] the adaptation uses (adapt_filter_tau_s > 0);
+    nominal (6,) the state of the nominal-loop reference model (``cg_mrac.design.NominalLoop``;
+    laws with ``nominal_reference``), z_m = G nominal; noise_var the running mean of
+    |e - e_filtered|^2 (rad^2, noise_floor_k > 0) and noise_weight the same mean of 1, so that
+    noise_var / noise_weight is unbiased from the first sample on (no start from zero).
     """
 
     K_z: np.ndarray
@@ -70,11 +74,15 @@ class MracState:
     K_i: float = 0.0
     x_i: float = 0.0
     filt: np.ndarray | None = None
+    nominal: np.ndarray | None = None
+    noise_var: float = 0.0
+    noise_weight: float = 0.0
 
     @classmethod
     def zero(cls) -> 'MracState':
         """All gains, the reference model, the integral and the filter at zero."""
-        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2), filt=np.zeros(5))
+        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2), filt=np.zeros(5),
+                   nominal=np.zeros(6))
 
 
 @dataclass(frozen=True)
@@ -116,7 +124,10 @@ class AdaptiveLaw:
 
     A subclass chooses its structure with class attributes: ``kz_mask`` (which entries of K_z
     adapt), ``uses_kr`` (reference feedforward), ``uses_ki`` (integral feedback) and
-    ``normalised`` (divide by m^2, dead zone on |e| / m).
+    ``normalised`` (divide by m^2, dead zone on |e| / m), ``uses_input`` (z2 includes the
+    force term b1 u of the previous sample's elevator, so z2 is the plant's alpha_dot) and
+    ``nominal_reference`` (the reference model is the nominal closed loop, not A_m); ``tuning``
+    holds its own defaults (``law_settings``).
 
     Parameters
     ----------
@@ -131,12 +142,17 @@ class AdaptiveLaw:
     uses_kr = True
     uses_ki = False
     normalised = False
+    uses_input = False
+    nominal_reference = False
+    #: The law's own tuning: MracSettings fields whose value differs from the shared default.
+    tuning: dict[str, float] = {}
 
     def __init__(self, settings: MracSettings | None = None,
                  design: MracDesign | None = None) -> None:
-        self.settings = settings if settings is not None else MracSettings()
+        self.settings = settings if settings is not None else MracSettings(**self.tuning)
         self.design = design if design is not None else design_mrac()
         self._disc: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._loops: dict[float, NominalLoop] = {}
         self._filt: dict[tuple[float, float], float] = {}
         self._mask = np.array(self.kz_mask, dtype=float)
         self.state = MracState.zero()
@@ -177,6 +193,16 @@ class AdaptiveLaw:
             self._disc[dt_s] = (Ad, Bd[:, 0])
         return self._disc[dt_s]
 
+    def _nominal_loop(self, dt_s: float) -> NominalLoop:
+        if dt_s not in self._loops:
+            self._loops[dt_s] = nominal_loop(dt_s)
+        return self._loops[dt_s]
+
+    def _noise_pole(self, dt_s: float) -> tuple[float, float]:
+        """(exp(-dt / noise_window_s), (1 - a) / (1 + a) of the adaptation filter pole a)."""
+        a = self._filter_pole(dt_s)
+        return math.exp(-dt_s / self.settings.noise_window_s), (1.0 - a) / (1.0 + a)
+
     def _filter_pole(self, dt_s: float) -> float:
         """exp(-dt / tau) of the adaptation signal filter (cached per dt and tau)."""
         key = (dt_s, self.settings.adapt_filter_tau_s)
@@ -199,15 +225,28 @@ class AdaptiveLaw:
             return gamma * cfg.sigma * abs(s_e) / m
         return 0.0
 
-    def step(self, measurement, r: float, dt_s: float) -> MracOutput:
-        """Compute u_ad for the sensed [alpha, q] and reference ``r`` (rad); adapt by ``dt_s``."""
+    def step(self, measurement, r: float, dt_s: float, u_prev: float = 0.0) -> MracOutput:
+        """
+        Compute u_ad for the sensed [alpha, q] and reference ``r`` (rad); adapt by ``dt_s``.
+
+        ``u_prev`` (rad) is the elevator applied over the previous sample (/plant/applied u;
+        0 at the first sample). Only the input-aware laws (``uses_input``) read it.
+        """
         x = as_finite_array('measurement', measurement, (2,))
         r = check_scalar('r', r)
         dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
         st, cfg, d = self.state, self.settings, self.design
         g_z, g_r, g_i, eps = self.gains()
         z = d.T @ x
-        e = z - st.z_m
+        if self.uses_input:
+            # z2 = a11 alpha + a12 q + b1 u = alpha_dot of the plant, not of the design model
+            z = np.array([z[0], z[1] + d.b_force * check_scalar('u_prev', u_prev)])
+        z_m = st.z_m
+        if self.nominal_reference:
+            loop = self._nominal_loop(dt_s)
+            nominal = st.nominal if st.nominal is not None else np.zeros(6)
+            z_m = loop.G @ nominal
+        e = z - z_m
         e_norm = float(np.sqrt(e @ e))
         u_ad = self._control(z, r)
         e_a, z_a, r_a, e_a_norm, filt = e, z, r, e_norm, st.filt
@@ -218,10 +257,19 @@ class AdaptiveLaw:
             filt = a * prev + (1.0 - a) * np.array([e[0], e[1], z[0], z[1], r])
             e_a, z_a, r_a = filt[0:2], filt[2:4], float(filt[4])
             e_a_norm = float(np.sqrt(e_a @ e_a))
+        floor, noise_var, noise_weight = cfg.epsilon_a, st.noise_var, st.noise_weight
+        if cfg.noise_floor_k > 0.0 and cfg.adapt_filter_tau_s > 0.0:
+            # what the filter removed is the noise (and the fast part of the transients): its
+            # running mean square, scaled to what passes the filter, sets the floor
+            b, gain = self._noise_pole(dt_s)
+            dev = e - e_a
+            noise_var = b * st.noise_var + (1.0 - b) * float(dev @ dev)
+            noise_weight = b * st.noise_weight + (1.0 - b)
+            floor = floor + cfg.noise_floor_k * math.sqrt(noise_var / noise_weight * gain)
         if self.normalised:
             m2 = cfg.m0 * cfg.m0 + float(z_a @ z_a) + r_a * r_a
             m = math.sqrt(m2)
-            in_dz = e_a_norm / m <= eps
+            in_dz = e_a_norm / m <= eps + floor / m
         else:
             m2 = m = 1.0
             in_dz = e_a_norm <= eps
@@ -248,14 +296,20 @@ class AdaptiveLaw:
                                         cfg.eps_p)
                 K_i = float(K_i_v[0])
                 projecting = projecting or p_i
-        Ad, Bd = self._ref_model(dt_s)
-        out = MracOutput(u_ad=u_ad, e=e, e_norm=e_norm, K_z=st.K_z, K_r=st.K_r, z_m=st.z_m,
+        out = MracOutput(u_ad=u_ad, e=e, e_norm=e_norm, K_z=st.K_z, K_r=st.K_r, z_m=z_m,
                          in_deadzone=in_dz, projecting=projecting, K_i=st.K_i, m=m, gain_z=g_z,
                          gain_r=g_r if self.uses_kr else 0.0,
-                         dead_zone=eps * m if self.normalised else eps)
+                         dead_zone=eps * m + floor if self.normalised else eps)
         x_i = st.x_i + dt_s * (float(x[0]) - r) if self.uses_ki else 0.0
-        self.state = MracState(K_z=K_z, K_r=K_r, z_m=Ad @ st.z_m + Bd * r, K_i=K_i, x_i=x_i,
-                               filt=filt)
+        if self.nominal_reference:
+            nominal = loop.M @ nominal + loop.b * r
+            z_next = loop.G @ nominal
+        else:
+            Ad, Bd = self._ref_model(dt_s)
+            nominal, z_next = st.nominal, Ad @ st.z_m + Bd * r
+        self.state = MracState(K_z=K_z, K_r=K_r, z_m=z_next, K_i=K_i, x_i=x_i, filt=filt,
+                               nominal=nominal, noise_var=noise_var,
+                               noise_weight=noise_weight)
         return out
 
 
@@ -302,10 +356,29 @@ class NormalisedIntegralMrac(IntegralMrac):
     normalised = True
 
 
+class NormalisedNominalMrac(NormalisedMrac):
+    """
+    The normalised law made for noisy sensors (docs/adaptive-laws.md, "normalised_nominal").
+
+    Differences from ``normalised``: z2 = a11 alpha + a12 q + b1 u_prev is the plant's alpha_dot
+    (``uses_input``); the reference model is the nominal closed loop itself, forward-c.g. plant
+    with its force term and the baseline with its integral (``nominal_reference``,
+    ``cg_mrac.design.NominalLoop``), so e = 0 on the plateaus and for a healthy aircraft. Its
+    own tuning (``tuning``): the adaptation uses e, z, r low-passed, and the dead zone has an
+    absolute floor above the filtered sensor noise (docs/robustness-study.md).
+    """
+
+    name = 'normalised_nominal'
+    uses_input = True
+    nominal_reference = True
+    tuning = {'gamma_n': 3.0, 'epsilon_n': 0.05, 'adapt_filter_tau_s': 0.03,
+              'noise_floor_k': 5.0}
+
+
 #: Law name (the MRAC node's ``law`` parameter) -> class.
 LAWS: dict[str, type[AdaptiveLaw]] = {cls.name: cls for cls in (
     PaperMrac, AlphaOnlyMrac, IntegralMrac, NormalisedMrac, NormalisedAlphaOnlyMrac,
-    NormalisedIntegralMrac)}
+    NormalisedIntegralMrac, NormalisedNominalMrac)}
 
 
 @dataclass(frozen=True)
@@ -319,9 +392,18 @@ class MracNodeSettings:
         validate_settings(self)
 
 
-def make_law(name: str = 'paper', settings: MracSettings | None = None,
-             design: MracDesign | None = None) -> AdaptiveLaw:
-    """Instantiate the adaptive law called ``name`` (see ``LAWS``)."""
+def _law_class(name: str) -> type[AdaptiveLaw]:
     if name not in LAWS:
         raise ValueError(f'unknown adaptive law {name!r}; expected one of {sorted(LAWS)}')
-    return LAWS[name](settings, design)
+    return LAWS[name]
+
+
+def law_settings(name: str = 'paper', **changes) -> MracSettings:
+    """Return the settings law ``name`` starts from (its ``tuning`` over the shared defaults)."""
+    return MracSettings(**{**_law_class(name).tuning, **changes})
+
+
+def make_law(name: str = 'paper', settings: MracSettings | None = None,
+             design: MracDesign | None = None) -> AdaptiveLaw:
+    """Instantiate the adaptive law called ``name`` (see ``LAWS``); settings default to its own."""
+    return _law_class(name)(settings, design)

@@ -22,15 +22,25 @@ in every /mrac/output sample as ``gain_z``, ``gain_r``, ``dead_zone``, ``adaptin
 ``MracOutput``), ``law`` is read-only. Services: ``~/reset_gains`` (std_srvs/Trigger) zeroes the
 law's gains (``AdaptiveLaw.gain_names``: K_z and K_r, K_z and K_i, or K_z; the reply names them);
 ``~/set_adaptation`` (std_srvs/SetBool) sets ``adaptation_enabled``.
+
+An input-aware law (``uses_input``, e.g. ``normalised_nominal``) also needs u_{k-1}, the elevator
+the plant applied over the previous sample: the node subscribes /plant/applied and answers y_k
+once the applied record stamped t_{k-1} of its run is in (the plant publishes it right after
+y_k), so graph and ``simulate()`` give the same numbers. It waits only when it answered y_{k-1}
+itself (then that record is certain to come); otherwise (first state seen mid-run, a state
+skipped in real time) and when a newer state or record shows the one awaited was missed, it
+uses the newest applied u it has (0 before any) and counts it (``u_prev_missing``).
 """
 from __future__ import annotations
 
+from collections import deque
+
 from cg_common.controller_node import ControllerNode
 from cg_common.interfaces import NODE_NAMES
-from cg_common.ros_messages import diagnostic_array
-from cg_common.ros_node import publisher_qos, run
+from cg_common.ros_messages import diagnostic_array, MessageError, read_sample
+from cg_common.ros_node import publisher_qos, run, subscriber_qos
 from cg_common.ros_params import SettingsParameters
-from cg_mrac.laws import make_law
+from cg_mrac.laws import law_settings, make_law
 from cg_mrac.laws import MracNodeSettings
 from cg_mrac.settings import MracSettings
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -48,19 +58,83 @@ class MracNode(ControllerNode):
     def __init__(self) -> None:
         super().__init__(NODE_NAMES['mrac'])
         self.node_params = SettingsParameters(self, MracNodeSettings())
-        self.params = SettingsParameters(self, MracSettings(), self._on_change)
+        # a law with its own tuning (LAWS[law].tuning) declares it as its defaults
+        self.params = SettingsParameters(self, law_settings(self.node_params.settings.law),
+                                         self._on_change)
         self.law = make_law(self.node_params.settings.law, self.params.settings)
         self._out = self.output('/mrac/output')
         self._pub = self.create_publisher(JointState, '/mrac/output',
                                           publisher_qos('/mrac/output'))
+        # input-aware laws: u applied over each sample, by stamp (this run's records only)
+        self._applied: dict[int, float] = {}
+        self._newest_applied: tuple[int, float] | None = None
+        self._pending: deque = deque()
+        self._answered_ns: int | None = None
+        self.u_prev_missing = 0
+        self.rejected['/plant/applied'] = 0
+        if self.law.uses_input:
+            self.create_subscription(JointState, '/plant/applied', self._on_applied,
+                                     subscriber_qos('/plant/applied'), raw=True)
         self.create_service(Trigger, '~/reset_gains', self._reset_gains)
         self.create_service(SetBool, '~/set_adaptation', self._set_adaptation)
         self.get_logger().info(f'mrac ready: law {self.law.name!r}, {self.params.settings}')
 
     def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
         """u_ad for the sample stamped ``t_ns``; the gains then adapt."""
+        if not self.law.uses_input:
+            self._answer(t_ns, y, r, 0.0)
+            return
+        while self._pending:  # a newer state: the record awaited for the older one was missed
+            self._answer(*self._pending.popleft(), self._fallback_u())
+        self._pending.append((t_ns, y, r))
+        self._drain()
+
+    def _on_applied(self, data: bytes) -> None:
+        try:
+            t_ns, frame_id, values = read_sample('/plant/applied', data)
+        except MessageError as err:
+            self._reject('/plant/applied', err)
+            return
+        if self.source.run_id is None or frame_id != self.source.run_id:
+            return
+        u = float(values[0])
+        self._applied[t_ns] = u
+        if self._newest_applied is None or t_ns > self._newest_applied[0]:
+            self._newest_applied = (t_ns, u)
+        if len(self._applied) > 64:  # only the newest few are ever needed
+            for old in sorted(self._applied)[:-32]:
+                del self._applied[old]
+        self._drain()
+
+    def _fallback_u(self) -> float:
+        self.u_prev_missing += 1
+        self.get_logger().warn(f'u_prev_missing: no /plant/applied record before the state '
+                               f'after t = {self._last_t_ns * 1e-9:.3f} s; using the newest '
+                               f'applied u ({self.u_prev_missing} so far)',
+                               throttle_duration_sec=1.0)
+        return self._newest_applied[1] if self._newest_applied is not None else 0.0
+
+    def _drain(self) -> None:
+        dt_ns = self.sample_time.settings.dt_ns
+        while self._pending:
+            t_ns, y, r = self._pending[0]
+            want = t_ns - dt_ns
+            if t_ns == 0:
+                u_prev = 0.0  # the plant starts at rest with no input applied
+            elif want in self._applied:
+                u_prev = self._applied[want]
+            elif self._answered_ns == want and not (
+                    self._newest_applied is not None and self._newest_applied[0] >= t_ns):
+                return  # the record of our own last answer is on its way
+            else:
+                u_prev = self._fallback_u()
+            self._pending.popleft()
+            self._answer(t_ns, y, r, u_prev)
+
+    def _answer(self, t_ns: int, y: np.ndarray, r: float, u_prev: float) -> None:
         cfg = self.law.settings
-        out = self.law.step(y, r, self.dt_s)
+        out = self.law.step(y, r, self.dt_s, u_prev)
+        self._answered_ns = t_ns
         self.publish_output(self._pub, self._out.fill(t_ns, (
             out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
             float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
@@ -69,6 +143,9 @@ class MracNode(ControllerNode):
     def on_new_run(self) -> None:
         """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
         self.law = make_law(self.node_params.settings.law, self.law.settings)
+        self._applied.clear()
+        self._pending.clear()
+        self._newest_applied = self._answered_ns = None
 
     def _on_change(self, settings: MracSettings, changed: frozenset) -> None:
         self.law.update_settings(**{name: getattr(settings, name) for name in changed})
@@ -104,7 +181,8 @@ class MracNode(ControllerNode):
         st = self.law.state
         return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
                 ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r)),
-                ('adaptation_enabled', self.law.settings.adaptation_enabled)]
+                ('adaptation_enabled', self.law.settings.adaptation_enabled)] + (
+                    [('u_prev_missing', self.u_prev_missing)] if self.law.uses_input else [])
 
 
 def main(args: list[str] | None = None) -> None:

@@ -58,6 +58,17 @@ class MracSettings:
                              'm^2 = m0^2 + z^T z + r^2)', unit='1/s', lo=0.0, hi=1.0e6)
     epsilon_n: float = setting(0.2, 'Normalised dead zone: no adaptation while |e| / m <= '
                                'epsilon_n (normalised laws)', lo=0.0, hi=10.0)
+    epsilon_a: float = setting(0.0, 'Absolute floor of the normalised dead zone: no adaptation '
+                               'while |e| <= epsilon_n m + epsilon_a (normalised laws; set it '
+                               'above the sensor noise in e)', unit='rad, rad/s', lo=0.0,
+                               hi=10.0)
+    noise_floor_k: float = setting(0.0, 'Noise-aware dead-zone floor: add k times the estimated '
+                                   'noise in the filtered e (sqrt of a running mean of '
+                                   '|e - e_filtered|^2, scaled to the filter) to the dead zone '
+                                   '(normalised laws, adapt_filter_tau_s > 0; 0: off)',
+                                   lo=0.0, hi=100.0)
+    noise_window_s: float = setting(2.0, 'Time constant of the noise estimate of noise_floor_k',
+                                    unit='s', lo=0.0, lo_open=True, hi=1000.0)
     m0: float = setting(0.002, 'Normalisation floor m0 of m^2 = m0^2 + z^T z + r^2 '
                         '(normalised laws)', unit='rad', lo=0.0, lo_open=True, hi=10.0)
     modification: str = setting('none', 'Robust modification: none, sigma (leakage -sigma K) or '

@@ -69,7 +69,7 @@ def test_paper_law_is_bit_for_bit_the_original():
 
 def test_registry_names_classes_and_structures():
     assert set(LAWS) == {'paper', 'alpha_only', 'integral', 'normalised', 'normalised_alpha',
-                         'normalised_integral'}
+                         'normalised_integral', 'normalised_nominal'}
     for name, cls in LAWS.items():
         law = make_law(name)
         assert isinstance(law, cls) and law.name == name

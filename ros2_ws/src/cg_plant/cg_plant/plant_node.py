@@ -225,6 +225,8 @@ class PlantNode(Node):
         missing = (self._expected_nodes() - extra - on_state) | (extra - on_state - on_applied)
         if not missing and self._pub_state.get_subscription_count() < len(on_state):
             missing = {'(matching /plant/state)'}
+        if not missing and self._pub_applied.get_subscription_count() < len(on_applied):
+            missing = {'(matching /plant/applied)'}  # an input-aware MRAC needs every record
         if not missing:
             missing = self._unmatched(extra)
         return missing

@@ -28,7 +28,7 @@ from typing import Any, Mapping
 from cg_baseline.settings import BaselineSettings
 from cg_common.errors import ParameterError
 from cg_common.validation import check_scalar
-from cg_mrac.laws import LAWS
+from cg_mrac.laws import law_settings, LAWS
 from cg_mrac.settings import MracSettings
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.reference import ReferenceSettings
@@ -45,7 +45,8 @@ class Scenario:
     ----------
     name : str
     duration_s : float  run length (s); the run has round(duration_s / dt_s) steps.
-    plant, baseline, mrac, reference : the settings of each node.
+    plant, baseline, mrac, reference : the settings of each node; ``mrac`` defaults to the
+        law's own (``cg_mrac.laws.law_settings(law)``).
     law : name of the adaptive law (``cg_mrac.laws.LAWS``).
     mrac_enabled : False runs the baseline alone (u_ad = 0).
 
@@ -55,7 +56,7 @@ class Scenario:
     duration_s: float = 200.0
     plant: PlantSettings = field(default_factory=PlantSettings)
     baseline: BaselineSettings = field(default_factory=BaselineSettings)
-    mrac: MracSettings = field(default_factory=MracSettings)
+    mrac: MracSettings | None = None
     reference: ReferenceSettings = field(default_factory=ReferenceSettings)
     law: str = 'paper'
     mrac_enabled: bool = True
@@ -64,6 +65,8 @@ class Scenario:
         check_scalar('duration_s', self.duration_s, lo=0.0, lo_open=True)
         if self.law not in LAWS:
             raise ParameterError(f'unknown law {self.law!r}; expected one of {sorted(LAWS)}')
+        if self.mrac is None:
+            object.__setattr__(self, 'mrac', law_settings(self.law))
 
     @property
     def n_steps(self) -> int:
@@ -71,8 +74,19 @@ class Scenario:
         return int(round(self.duration_s / self.plant.dt_s))
 
     def replace(self, **changes: Any) -> 'Scenario':
-        """Copy with top-level changes; nested sections take dicts of field changes."""
+        """
+        Copy with top-level changes; nested sections take dicts of field changes.
+
+        A new ``law`` whose MRAC settings are still the old law's own starts from the new law's
+        own settings (``law_settings``), with any ``mrac`` changes laid over them.
+        """
         out = {}
+        new_law = changes.get('law', self.law)
+        if new_law != self.law and new_law in LAWS and self.mrac == law_settings(self.law):
+            base = law_settings(new_law)
+            mrac = changes.get('mrac', {})
+            changes = {**changes, 'mrac': (dataclasses.replace(base, **mrac)
+                                           if isinstance(mrac, Mapping) else mrac)}
         for key, value in changes.items():
             current = getattr(self, key)
             if dataclasses.is_dataclass(current) and isinstance(value, Mapping):
@@ -104,7 +118,9 @@ class Scenario:
                 if bad:
                     raise ParameterError(f'unknown {key} setting(s) {bad}; expected some of '
                                          f'{sorted(fields_)}')
-                kwargs[key] = sections[key](**(value or {}))
+                own = key == 'mrac' and data.get('law', 'paper') in LAWS
+                kwargs[key] = (law_settings(data.get('law', 'paper'), **(value or {})) if own
+                               else sections[key](**(value or {})))
             else:
                 kwargs[key] = value
         return cls(**kwargs)

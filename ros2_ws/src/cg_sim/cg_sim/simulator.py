@@ -16,7 +16,8 @@
 In-process closed-loop simulator: the same step functions the nodes call, in one loop.
 
 Per sample k (t_k = k dt): the plant is sensed (y_k), the reference gives r_k, the baseline and
-the MRAC each compute their output from (y_k, r_k) and advance their own state, and the plant
+the MRAC each compute their output from (y_k, r_k) (an input-aware law also from u_{k-1}, the
+elevator applied over the previous sample) and advance their own state, and the plant
 applies u_k = u_bl + u_ad (after the elevator limit) to advance to x_{k+1}. The node graph runs
 exactly this sequence in lock-step, one message exchange per sample.
 """
@@ -85,6 +86,7 @@ def simulate(scenario: Scenario) -> SimResult:
     e = np.zeros((n, 2))
     in_dz = np.zeros(n, dtype=bool)
     proj = np.zeros(n, dtype=bool)
+    u_prev = 0.0  # the elevator applied over the previous sample (input-aware laws)
     for k in range(n):
         x = plant.x
         y = plant.measure()
@@ -92,11 +94,12 @@ def simulate(scenario: Scenario) -> SimResult:
         bl = baseline.step(y, r, dt_s)
         u_ad = 0.0
         if law is not None:
-            ad = law.step(y, r, dt_s)
+            ad = law.step(y, r, dt_s, u_prev)
             u_ad = ad.u_ad
             K_z[k], cols['K_r'][k], e[k], cols['e_norm'][k] = ad.K_z, ad.K_r, ad.e, ad.e_norm
             in_dz[k], proj[k], cols['dead_zone'][k] = ad.in_deadzone, ad.projecting, ad.dead_zone
         applied = plant.step(bl.u_bl + u_ad)
+        u_prev = applied.u_applied
         for name, value in (('t', k * dt_s), ('alpha', x[0]), ('q', x[1]), ('y_alpha', y[0]),
                             ('y_q', y[1]), ('r', r), ('y_ref', bl.y_ref), ('u_bl', bl.u_bl),
                             ('u_ad', u_ad), ('u', applied.u_applied), ('s', applied.s)):
