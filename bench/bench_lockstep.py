@@ -77,9 +77,18 @@ def lockstep(duration_s: float, record: bool, extra_env: Optional[dict] = None,
     return out
 
 
+#: Samples the reference node publishes ahead in the "reference ahead" rows (issue 14).
+AHEAD_SAMPLES = 50
+
+
 def rows(quick: bool = False, duration_s: Optional[float] = None, plain: bool = True,
-         extra_env: Optional[dict] = None) -> list[Row]:
-    """Rows: graph with recorder, graph without recorder, both against ``simulate``."""
+         extra_env: Optional[dict] = None, ahead: bool = True) -> list[Row]:
+    """
+    Rows: graph with recorder, graph without recorder, both against ``simulate``.
+
+    With ``ahead`` also both with the reference node ``AHEAD_SAMPLES`` samples ahead
+    (``reference.ahead_samples``), each beside the default (one sample ahead) of the same run.
+    """
     d = duration_s or (5.0 if quick else 20.0)
     sim = ref_simulator.measure('fig3_aft', d)
     rec = lockstep(d, True, extra_env)
@@ -107,6 +116,19 @@ def rows(quick: bool = False, duration_s: Optional[float] = None, plain: bool = 
                        bare['code'] == 0 and bare['steps_per_s'] >= TARGET_STEPS_PER_S,
                        f"exit {bare['code']}, {bare['steps_per_s'] * 1e-3:.2f}x real time, "
                        f"CPU {bare['cpu_ms_per_step']:.2f} ms/step"))
+    if ahead:
+        sets = (f'reference.ahead_samples={AHEAD_SAMPLES}',)
+        for record, base in ((False, bare if plain else None), (True, rec)):
+            run = lockstep(d, record, extra_env, sets=sets)
+            label = 'with recorder' if record else 'no recorder'
+            lost = f", lost {run.get('lost')}" if record else ''
+            out.append(Row(f'lock-step graph, reference {AHEAD_SAMPLES} samples ahead, {label} '
+                           '(steps/s)', run['steps_per_s'],
+                           'the same, reference 1 sample ahead (above)',
+                           base['steps_per_s'] if base else math.nan,
+                           '0 lost' if record else '-',
+                           run['code'] == 0 and (not record or run.get('lost') == 0),
+                           f"exit {run['code']}{lost}, CPU {run['cpu_ms_per_step']:.2f} ms/step"))
     return out
 
 

@@ -50,7 +50,7 @@ from cg_common.settings import setting_specs
 from cg_common.validation import float_from_text
 from cg_mrac.laws import LAWS, MracNodeSettings
 from cg_mrac.settings import MracSettings
-from cg_plant.node_settings import MODES, PlantNodeSettings
+from cg_plant.node_settings import MODES, PlantNodeSettings, ReferenceNodeSettings
 from cg_plant.plant_settings import PlantSettings
 from cg_plant.reference import ReferenceSettings
 from cg_sim.scenario import get_scenario, Scenario
@@ -138,7 +138,8 @@ NODE_PARAMETERS: dict[str, tuple[type, ...]] = {
                              RunIdSettings, RtSettings),
     NODE_NAMES['mrac']: (MracSettings, MracNodeSettings, SampleTimeSettings, StateInputSettings,
                          RunIdSettings, RtSettings),
-    NODE_NAMES['reference']: (ReferenceSettings, SampleTimeSettings, RunIdSettings, RtSettings),
+    NODE_NAMES['reference']: (ReferenceSettings, ReferenceNodeSettings, SampleTimeSettings,
+                              RunIdSettings, RtSettings),
 }
 
 

@@ -85,6 +85,7 @@ reference:
     sequence:
     - 0.0
     - 0.0
+    ahead_samples: 1
     dt_s: 0.001
     run_id: ''
     rt_priority: 0

@@ -52,8 +52,9 @@ from sensor_msgs.msg import JointState
 __all__ = ['ControllerNode']
 
 DIAGNOSTICS_PERIOD_S = 1.0
-#: Reference samples of a run not adopted yet, kept for when its first state arrives.
-_EARLY_REFERENCES = 16
+#: Reference samples of a run not adopted yet, kept for when its first state arrives (the
+#: reference node may publish up to 500 samples ahead: ReferenceNodeSettings.ahead_samples).
+_EARLY_REFERENCES = 1024
 
 
 class ControllerNode(Node):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 from cg_common.settings import setting, validate_settings
 
-__all__ = ['MODES', 'PlantNodeSettings']
+__all__ = ['MODES', 'PlantNodeSettings', 'ReferenceNodeSettings']
 
 MODES = ('lockstep', 'realtime')
 
@@ -79,3 +79,17 @@ class PlantNodeSettings:
     def extra_nodes(self) -> tuple[str, ...]:
         """Return the node names listed in ``wait_for``."""
         return tuple(n.strip() for n in self.wait_for.split(',') if n.strip())
+
+
+@dataclass(frozen=True)
+class ReferenceNodeSettings:
+    """How far ahead of the plant the reference node publishes r (its read-only parameter)."""
+
+    ahead_samples: int = setting(1, 'On the state stamped t_k, publish r up to t_k + this many '
+                                 'samples (r is a function of time alone): the controllers '
+                                 'hold r well before the states that need it. A live change of '
+                                 'the reference acts from the first sample not yet published '
+                                 '(logged)', lo=1, hi=500, read_only=True)
+
+    def __post_init__(self) -> None:
+        validate_settings(self)

@@ -13,12 +13,16 @@
 # limitations under the License.
 
 """
-The reference (pilot command) node: publishes r on /reference, one sample ahead of the plant.
+The reference (pilot command) node: publishes r on /reference, ahead of the plant.
 
 r is a pure function of time (``reference_value(ReferenceSettings, t_ns)``), so on seeing the
-state stamped t_k the node publishes r for t_{k+1} = t_k + dt_ns (and r for t_k first if it has
-not sent it yet): the controllers have r_{k+1} before y_{k+1} arrives and the lock-step costs no
-extra message hop. Every ReferenceSettings field is a live parameter.
+state stamped t_k the node publishes r for every stamp up to t_k + W dt_ns not sent yet
+(W = ``ahead_samples``, default 1; r for t_k first if it has not sent it yet): the controllers
+hold r_{k+1} ... r_{k+W} before y_{k+1} arrives, so the critical path is plant -> controllers ->
+plant, and with W > 1 a late reference node costs no step. Every ReferenceSettings field is a
+live parameter; a change acts from the first stamp not yet published (logged with that stamp,
+and on /diagnostics as ``changed_from_t_s``): with W samples ahead, up to W samples after the
+state the node last saw.
 
 The samples carry the run id (``cg_common.run_source``): configured, or adopted from the plant's
 first /plant/state; states of another run are counted and ignored, a new plant run (stamp 0
@@ -34,6 +38,7 @@ from cg_common.ros_node import publisher_qos, run, subscriber_qos
 from cg_common.ros_params import SettingsParameters
 from cg_common.run_source import FOREIGN, NEW_RUN, RunSource
 from cg_common.sample_pairing import DUPLICATE, OK, SamplePairing
+from cg_plant.node_settings import ReferenceNodeSettings
 from cg_plant.reference import reference_value, ReferenceSettings
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -49,9 +54,11 @@ class ReferenceNode(Node):
         super().__init__(NODE_NAMES['reference'])
         self.params = SettingsParameters(self, ReferenceSettings(), self._on_change)
         self.sample_time = SettingsParameters(self, SampleTimeSettings())
+        self.ahead = SettingsParameters(self, ReferenceNodeSettings()).settings.ahead_samples
+        self._changed_from_ns: int | None = None
         self.source = RunSource(SettingsParameters(self, RunIdSettings()).settings.run_id)
         self._next_ns = 0  # first stamp not yet published
-        self._sent: dict[int, bytes] = {}  # the newest two samples, re-sent on request
+        self._sent: dict[int, bytes] = {}  # the newest W + 1 samples, re-sent on request
         # The stamp checks of the controllers: a far-ahead stamp must not move r on.
         self._stamps = SamplePairing(self.sample_time.settings.dt_ns)
         self._out = VectorWriter('/reference', self.source.run_id or '')
@@ -69,7 +76,7 @@ class ReferenceNode(Node):
         self._pub.publish(data)
         self._next_ns = t_ns + 1
         self._sent[t_ns] = data
-        while len(self._sent) > 2:
+        while len(self._sent) > self.ahead + 1:
             self._sent.pop(min(self._sent))
 
     def _on_state(self, data: bytes) -> None:
@@ -95,22 +102,28 @@ class ReferenceNode(Node):
             self.get_logger().info(f'run {self.source.run_id!r}: reference from t = 0')
         check = self._stamps.check_state(t_ns)
         if check == DUPLICATE:
-            # The plant re-sends y_k while it waits: r_k / r_k+1 may have been lost on their way
-            # to a controller that matched us late (a respawned reference): send them again.
-            for data in self._sent.values():  # the same bytes again
-                self._pub.publish(data)
+            # The plant re-sends y_k while it waits: r_k ... r_k+W may have been lost on their
+            # way to a controller that matched us late (a respawned reference): send them again.
+            for stamp in sorted(self._sent):  # the same bytes again
+                if stamp >= t_ns:
+                    self._pub.publish(self._sent[stamp])
             return
         if check != OK:
             return  # stale, or a stamp far ahead: nothing moves
         self._stamps.release(t_ns)
-        if t_ns >= self._next_ns:
-            self._publish_r(t_ns)
-        ahead = t_ns + self.sample_time.settings.dt_ns
-        if ahead >= self._next_ns:
-            self._publish_r(ahead)
+        dt_ns = self.sample_time.settings.dt_ns
+        # the stamps t_k ... t_k + W dt_ns not sent yet (after a respawn: from t_k on)
+        first = t_ns if t_ns >= self._next_ns else t_ns + dt_ns * (
+            (self._next_ns - t_ns + dt_ns - 1) // dt_ns)
+        for stamp in range(first, t_ns + self.ahead * dt_ns + 1, dt_ns):
+            self._publish_r(stamp)
 
     def _on_change(self, settings: ReferenceSettings, changed: frozenset) -> None:
-        self.get_logger().info(f'reference now {settings} (from the next published sample)')
+        # the next stamp to publish: the one after the newest sent (0 before any)
+        start = self._next_ns - 1 + self.sample_time.settings.dt_ns if self._next_ns else 0
+        self._changed_from_ns = start
+        self.get_logger().info(f'reference now {settings} from t = {start * 1e-9:.9f} s '
+                               f'(stamp {start} ns, the first sample not yet published)')
 
     def _publish_status(self) -> None:
         last = max(self._next_ns - 1, 0)
@@ -118,7 +131,10 @@ class ReferenceNode(Node):
             last, 'reference', DiagnosticStatus.OK, 'running',
             [('t_s', last * 1e-9), ('profile', self.params.settings.profile),
              ('run_id', self.source.run_id or ''), ('foreign_state', self.source.foreign),
-             ('ahead_samples', self._stamps.ahead), ('stale_samples', self._stamps.stale)],
+             ('ahead_samples', self._stamps.ahead), ('stale_samples', self._stamps.stale),
+             ('published_ahead', self.ahead),
+             ('changed_from_t_s', '' if self._changed_from_ns is None
+              else self._changed_from_ns * 1e-9)],
             hardware_id='reference'))
 
 
