@@ -372,7 +372,7 @@ class NormalisedNominalMrac(NormalisedMrac):
     uses_input = True
     nominal_reference = True
     tuning = {'gamma_n': 3.0, 'epsilon_n': 0.05, 'adapt_filter_tau_s': 0.03,
-              'noise_floor_k': 5.0}
+              'noise_floor_k': 5.0, 'modification': 'e', 'sigma': 0.5}
 
 
 #: Law name (the MRAC node's ``law`` parameter) -> class.

@@ -103,8 +103,8 @@ def test_aft_cg_adapts_and_reduces_the_error():
 
 def test_its_own_tuning_is_where_it_starts():
     cfg = law_settings('normalised_nominal')
-    assert (cfg.gamma_n, cfg.epsilon_n, cfg.adapt_filter_tau_s, cfg.noise_floor_k) == (
-        3.0, 0.05, 0.03, 5.0)
+    assert (cfg.gamma_n, cfg.epsilon_n, cfg.adapt_filter_tau_s, cfg.noise_floor_k,
+            cfg.modification, cfg.sigma) == (3.0, 0.05, 0.03, 5.0, 'e', 0.5)
     assert make_law('normalised_nominal').settings == cfg
     assert law_settings('normalised_nominal', gamma_n=7.0).gamma_n == 7.0
     assert law_settings('paper') == MracSettings()
