@@ -118,14 +118,14 @@ def rows(quick: bool = False, duration_s: Optional[float] = None, plain: bool = 
                        f"CPU {bare['cpu_ms_per_step']:.2f} ms/step"))
     if ahead:
         sets = (f'reference.ahead_samples={AHEAD_SAMPLES}',)
-        for record, base in ((False, bare if plain else None), (True, rec)):
+        for record, base in ([(False, bare)] if plain else []) + [(True, rec)]:
             run = lockstep(d, record, extra_env, sets=sets)
             label = 'with recorder' if record else 'no recorder'
             lost = f", lost {run.get('lost')}" if record else ''
             out.append(Row(f'lock-step graph, reference {AHEAD_SAMPLES} samples ahead, {label} '
                            '(steps/s)', run['steps_per_s'],
                            'the same, reference 1 sample ahead (above)',
-                           base['steps_per_s'] if base else math.nan,
+                           base['steps_per_s'],
                            '0 lost' if record else '-',
                            run['code'] == 0 and (not record or run.get('lost') == 0),
                            f"exit {run['code']}{lost}, CPU {run['cpu_ms_per_step']:.2f} ms/step"))
@@ -137,11 +137,14 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--duration-s', type=float, default=20.0, help='simulated seconds per run')
     p.add_argument('--no-plain', action='store_true', help='skip the run without recorder')
+    p.add_argument('--no-ahead', action='store_true',
+                   help=f'skip the runs with the reference {AHEAD_SAMPLES} samples ahead')
     p.add_argument('--executor', choices=('events', 'single'),
                    help="CG_MRAC_EXECUTOR for the nodes (default: the nodes' own default)")
     a = p.parse_args(argv)
     env = {'CG_MRAC_EXECUTOR': a.executor} if a.executor else None
-    print_table(rows(duration_s=a.duration_s, plain=not a.no_plain, extra_env=env))
+    print_table(rows(duration_s=a.duration_s, plain=not a.no_plain, extra_env=env,
+                     ahead=not a.no_ahead))
 
 
 if __name__ == '__main__':
