@@ -13,10 +13,8 @@ import pytest
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
-@pytest.mark.timeout(1500)  # 60000 lock-step steps: minutes when the machine is shared
-def test_graph_matches_simulate_over_60_s(tmp_path):
-    # Aft c.g. with the paper's square wave: the MRAC adapts, so every node's state matters.
-    scenario = SCENARIOS['fig3_aft'].replace(duration_s=60.0)
+def _fly(scenario, tmp_path):
+    """Run ``scenario`` through the graph (exit 0 asserted); (stamps, true alpha) it applied."""
     probe = Probe(('/plant/applied',))
     try:
         # A generous MRAC timeout: on a loaded machine a pause must not start the fallback here.
@@ -26,6 +24,14 @@ def test_graph_matches_simulate_over_60_s(tmp_path):
     finally:
         probe.close()
     assert code == 0, (tmp_path / 'plant.log').read_text()
+    return t_ns, alpha
+
+
+@pytest.mark.timeout(1500)  # 60000 lock-step steps: minutes when the machine is shared
+def test_graph_matches_simulate_over_60_s(tmp_path):
+    # Aft c.g. with the paper's square wave: the MRAC adapts, so every node's state matters.
+    scenario = SCENARIOS['fig3_aft'].replace(duration_s=60.0)
+    t_ns, alpha = _fly(scenario, tmp_path)
     n, dt_ns = scenario.n_steps, scenario.plant.dt_ns
     assert len(t_ns) == n == 60000
     np.testing.assert_array_equal(t_ns, np.arange(n, dtype=np.int64) * dt_ns)
@@ -43,14 +49,7 @@ def test_graph_with_servo_and_delay_matches_simulate(tmp_path):
     scenario = SCENARIOS['fig3_aft'].replace(
         duration_s=5.0, plant={'servo_enabled': True, 'input_delay_s': 0.0125},
         reference={'period_s': 2.0})
-    probe = Probe(('/plant/applied',))
-    try:
-        code = run_graph(scenario, log_dir=tmp_path, sets=[f'plant.wait_for={PROBE_NAME}',
-                                                           'plant.mrac_timeout_s=60.0'])
-        t_ns, alpha = probe.column('/plant/applied', 'alpha_true')
-    finally:
-        probe.close()
-    assert code == 0, (tmp_path / 'plant.log').read_text()
+    t_ns, alpha = _fly(scenario, tmp_path)
     assert len(t_ns) == scenario.n_steps
     sim = simulate(scenario)
     assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
@@ -67,14 +66,7 @@ def test_graph_with_the_input_aware_law_matches_simulate(tmp_path):
         plant={'noise_alpha_rad': 5e-4, 'noise_q_rad_s': 2e-3, 'seed': 4},
         mrac={'gamma_n': 20.0})
     assert scenario.mrac.adapt_filter_tau_s == 0.03  # the law's own tuning, not the paper's
-    probe = Probe(('/plant/applied',))
-    try:
-        code = run_graph(scenario, log_dir=tmp_path, sets=[f'plant.wait_for={PROBE_NAME}',
-                                                           'plant.mrac_timeout_s=60.0'])
-        t_ns, alpha = probe.column('/plant/applied', 'alpha_true')
-    finally:
-        probe.close()
-    assert code == 0, (tmp_path / 'plant.log').read_text()
+    t_ns, alpha = _fly(scenario, tmp_path)
     assert len(t_ns) == scenario.n_steps
     sim = simulate(scenario)
     assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9

@@ -439,7 +439,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     any_eps_a = bool((eps_a != 0.0).any())
     nomref = L['nomref'].astype(bool)
     any_nomref = bool(nomref.any())
-    loop = nominal_loop(dt_s)
+    loop = nominal_loop(dt_s) if any_nomref else None
     NOM = np.zeros((6, B))  # nominal-loop reference model (laws with nominal_reference)
     nf = (L['nf_k'] > 0.0) & filt
     any_nf = bool(nf.any())
@@ -525,11 +525,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
             u_bl = -(K0 * y0 + K1 * y1) + F * r - k_i * integ
             integ = integ + dt_s * (y0 - REF[0])
             # MRAC (AdaptiveLaw.step)
-            zm0, zm1 = REF[2], REF[3]
-            if any_nomref:
-                zn = loop.G @ NOM
-                zm0 = np.where(nomref, zn[0], zm0)
-                zm1 = np.where(nomref, zn[1], zm1)
+            zm0, zm1 = REF[2], REF[3]  # nominal_reference: G NOM, set below
             z0 = y0
             z1 = T10 * y0 + T11 * y1
             if any_uin:
@@ -627,8 +623,9 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 xi = np.where(use_ki, xi + dt_s * (y0 - r), 0.0)
             # both reference models (x_ref and z_m) advance: [x_ref; z_m] = M [x_ref; z_m] + b r
             REF = M_ref @ REF + b_ref[:, None] * r
-            if any_nomref:
+            if any_nomref:  # its z_m is G NOM, in the rows of the A_m model's z_m
                 NOM = loop.M @ NOM + loop.b[:, None] * r
+                REF[2:] = np.where(nomref, loop.G @ NOM, REF[2:])
             # plant (PitchPlant.step)
             u = u_bl + u_ad
             if has_lim_any:

@@ -154,6 +154,7 @@ class AdaptiveLaw:
         self._disc: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._loops: dict[float, NominalLoop] = {}
         self._filt: dict[tuple[float, float], float] = {}
+        self._noise: dict[tuple[float, float, float], tuple[float, float]] = {}
         self._mask = np.array(self.kz_mask, dtype=float)
         self.state = MracState.zero()
 
@@ -199,9 +200,13 @@ class AdaptiveLaw:
         return self._loops[dt_s]
 
     def _noise_pole(self, dt_s: float) -> tuple[float, float]:
-        """(exp(-dt / noise_window_s), (1 - a) / (1 + a) of the adaptation filter pole a)."""
-        a = self._filter_pole(dt_s)
-        return math.exp(-dt_s / self.settings.noise_window_s), (1.0 - a) / (1.0 + a)
+        """(exp(-dt / noise_window_s), (1 - a) / (1 + a) of the filter pole a), cached."""
+        cfg = self.settings
+        key = (dt_s, cfg.noise_window_s, cfg.adapt_filter_tau_s)
+        if key not in self._noise:
+            a = self._filter_pole(dt_s)
+            self._noise[key] = (math.exp(-dt_s / cfg.noise_window_s), (1.0 - a) / (1.0 + a))
+        return self._noise[key]
 
     def _filter_pole(self, dt_s: float) -> float:
         """exp(-dt / tau) of the adaptation signal filter (cached per dt and tau)."""
@@ -241,11 +246,7 @@ class AdaptiveLaw:
         if self.uses_input:
             # z2 = a11 alpha + a12 q + b1 u = alpha_dot of the plant, not of the design model
             z = np.array([z[0], z[1] + d.b_force * check_scalar('u_prev', u_prev)])
-        z_m = st.z_m
-        if self.nominal_reference:
-            loop = self._nominal_loop(dt_s)
-            nominal = st.nominal if st.nominal is not None else np.zeros(6)
-            z_m = loop.G @ nominal
+        z_m = st.z_m  # with nominal_reference: G nominal, kept by the previous step
         e = z - z_m
         e_norm = float(np.sqrt(e @ e))
         u_ad = self._control(z, r)
@@ -302,6 +303,8 @@ class AdaptiveLaw:
                          dead_zone=eps * m + floor if self.normalised else eps)
         x_i = st.x_i + dt_s * (float(x[0]) - r) if self.uses_ki else 0.0
         if self.nominal_reference:
+            loop = self._nominal_loop(dt_s)
+            nominal = st.nominal if st.nominal is not None else np.zeros(6)
             nominal = loop.M @ nominal + loop.b * r
             z_next = loop.G @ nominal
         else:

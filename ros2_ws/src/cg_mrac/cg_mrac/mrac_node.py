@@ -66,8 +66,7 @@ class MracNode(ControllerNode):
         self._pub = self.create_publisher(JointState, '/mrac/output',
                                           publisher_qos('/mrac/output'))
         # input-aware laws: u applied over each sample, by stamp (this run's records only)
-        self._applied: dict[int, float] = {}
-        self._newest_applied: tuple[int, float] | None = None
+        self._applied: dict[int, float] = {}  # the newest 32-64 records
         self._pending: deque = deque()
         self._answered_ns: int | None = None
         self.u_prev_missing = 0
@@ -97,10 +96,7 @@ class MracNode(ControllerNode):
             return
         if self.source.run_id is None or frame_id != self.source.run_id:
             return
-        u = float(values[0])
-        self._applied[t_ns] = u
-        if self._newest_applied is None or t_ns > self._newest_applied[0]:
-            self._newest_applied = (t_ns, u)
+        self._applied[t_ns] = float(values[0])
         if len(self._applied) > 64:  # only the newest few are ever needed
             for old in sorted(self._applied)[:-32]:
                 del self._applied[old]
@@ -112,7 +108,7 @@ class MracNode(ControllerNode):
                                f'after t = {self._last_t_ns * 1e-9:.3f} s; using the newest '
                                f'applied u ({self.u_prev_missing} so far)',
                                throttle_duration_sec=1.0)
-        return self._newest_applied[1] if self._newest_applied is not None else 0.0
+        return self._applied[max(self._applied)] if self._applied else 0.0
 
     def _drain(self) -> None:
         dt_ns = self.sample_time.settings.dt_ns
@@ -123,8 +119,7 @@ class MracNode(ControllerNode):
                 u_prev = 0.0  # the plant starts at rest with no input applied
             elif want in self._applied:
                 u_prev = self._applied[want]
-            elif self._answered_ns == want and not (
-                    self._newest_applied is not None and self._newest_applied[0] >= t_ns):
+            elif self._answered_ns == want and max(self._applied, default=-1) < t_ns:
                 return  # the record of our own last answer is on its way
             else:
                 u_prev = self._fallback_u()
@@ -145,7 +140,7 @@ class MracNode(ControllerNode):
         self.law = make_law(self.node_params.settings.law, self.law.settings)
         self._applied.clear()
         self._pending.clear()
-        self._newest_applied = self._answered_ns = None
+        self._answered_ns = None
 
     def _on_change(self, settings: MracSettings, changed: frozenset) -> None:
         self.law.update_settings(**{name: getattr(settings, name) for name in changed})
