@@ -296,13 +296,12 @@ class Probe:
         return (np.array([t for t, _ in data], dtype=np.int64),
                 np.array([v[idx] for _, v in data], dtype=float))
 
-    def find_status(self, name: str, text: str, after: float = 0.0):
-        """Return the first DiagnosticStatus ``name`` whose message has ``text`` (or None)."""
+    def find_status(self, name: str, text: str, after: float = 0.0, last: bool = False):
+        """Return the first (``last``: the newest) status ``name`` whose message has ``text``."""
         with self._lock:
-            for wall, status in self.statuses:
-                if wall >= after and status.name == name and text in status.message:
-                    return status
-        return None
+            found = [s for wall, s in self.statuses
+                     if wall >= after and s.name == name and text in s.message]
+        return (found[-1] if last else found[0]) if found else None
 
     def set_parameters(self, node: str, params: list[Parameter], timeout_s: float = 60.0):
         """Call ``/<node>/set_parameters`` (the real service); return the SetParametersResults."""

@@ -67,7 +67,8 @@ def test_realtime_report_on_diagnostics_and_in_the_summary(tmp_path):
             text, plant = sup.text(), sup.node_log('plant')
         wait_until(lambda: probe.find_status('plant', 'run complete') is not None, 10.0,
                    'the final status on /diagnostics')
-        running = probe.find_status('plant', 'running')
+        # the newest status of the run itself: the first may come before the first answers
+        running = probe.find_status('plant', 'running', last=True)
         final = probe.find_status('plant', 'run complete')
     finally:
         probe.close()
