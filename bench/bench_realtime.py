@@ -8,7 +8,10 @@ deadlines. The figures are what the plant reports in its shutdown summary
 (``cg_plant.latency``). Each rate runs plain and, with ``--record``, with the recorder (the bag
 read back: /plant/state and /plant/applied must hold every step), and with ``--rt`` once more
 with the real-time settings (``RT_SETS``: SCHED_FIFO for the control nodes, memory locked; the
-recorder stays on the normal scheduler). The reference, measured in the same run, is the plain
+recorder stays on the normal scheduler), and with ``--ahead W`` each recorded run once more with
+the reference node publishing r W samples ahead (``reference.ahead_samples``: the controllers
+then have r_k before y_k comes, so the critical path is plant -> controllers -> plant). The
+reference, measured in the same run, is the plain
 3-process rclpy ping-pong (``ref_pingpong.py``, EventsExecutor spin_once loop, serialised bytes:
 as the nodes do): its per-round-trip latency is what Python + Fast DDS gives without any graph
 logic.
@@ -16,7 +19,7 @@ logic.
 Run alone::
 
     ./run.sh exec python bench/bench_realtime.py [--seconds 60] [--rates 500,1000] [--record]
-        [--rt]
+        [--rt] [--ahead 50]
 """
 from __future__ import annotations
 
@@ -45,18 +48,20 @@ RT_SETS = ('plant.rt_priority=80', 'baseline.rt_priority=79', 'mrac.rt_priority=
 PLANT_TOPICS = ('/plant/state', '/plant/applied')
 
 
-def realtime(rate_hz: float, seconds: float, record: bool = False, rt: bool = False) -> dict:
+def realtime(rate_hz: float, seconds: float, record: bool = False, rt: bool = False,
+             ahead: int = 1) -> dict:
     """One real-time run at ``rate_hz`` (dt = 1 / rate) for ``seconds``; the plant's summary."""
     dt = 1.0 / rate_hz
+    sets = (f'plant.dt_s={dt!r}', f'reference.ahead_samples={ahead}') + (RT_SETS if rt else ())
     bag = Path(tempfile.mkdtemp(prefix='cg_bench_rt_bag_')) / 'bag' if record else None
     cpu = CpuSampler(5 if record else 4)
     run = run_graph_bench(mode='realtime', duration_s=seconds,
-                          sets=(f'plant.dt_s={dt!r}',) + (RT_SETS if rt else ()),
+                          sets=sets,
                           record=bag, timeout_s=seconds * 3 + 120, on_running=cpu, poll_s=0.5)
     s = run.summary
     deadlines = float(s.get('deadlines', 0.0) or 0.0)
     missed = float(s.get('missed_steps', math.nan))
-    out = {'rate_hz': rate_hz, 'record': record, 'rt': rt, 'code': run.code,
+    out = {'rate_hz': rate_hz, 'record': record, 'rt': rt, 'ahead': ahead, 'code': run.code,
            'ticks': float(s.get('ticks', 0.0) or 0.0), 'deadlines': deadlines, 'missed': missed,
            'missed_share': missed / deadlines if deadlines else math.nan,
            'late_controls': float(s.get('missed_deadlines', math.nan)),
@@ -83,30 +88,37 @@ def realtime(rate_hz: float, seconds: float, record: bool = False, rt: bool = Fa
     return out
 
 
-def _tag(rate: float, seconds: float, record: bool, rt: bool) -> str:
+def _tag(rate: float, seconds: float, record: bool, rt: bool, ahead: int = 1) -> str:
     return (f"real time {rate:g} Hz, {seconds:g} s{', recorder' if record else ''}"
-            f"{', RT settings' if rt else ''}")
+            f"{', RT settings' if rt else ''}{f', reference {ahead} ahead' if ahead > 1 else ''}")
 
 
 def rows(quick: bool = False, seconds: float | None = None,
          rates: tuple[float, ...] = (200.0, 500.0, 1000.0), record: bool = False,
-         rt: bool = False) -> list[Row]:
-    """Rows per rate (and recorder / RT variant): p50, p99 (vs ping-pong), max, missed share."""
+         rt: bool = False, ahead: int | None = None) -> list[Row]:
+    """
+    Rows per rate and variant: p50, p99 (vs ping-pong), max, missed share.
+
+    Variants: plain; with the recorder (``record``); each of those with the RT settings
+    (``rt``); each recorded one with the reference ``ahead`` samples ahead.
+    """
     seconds = seconds or (10.0 if quick else 60.0)
     pp = ref_pingpong.measure(2000 if quick else 5000, 'events_once', messages='raw')
-    variants = [(False, False)] + ([(True, False)] if record else [])
+    variants = [(False, False, 1)] + ([(True, False, 1)] if record else [])
     if rt:
-        variants += [(rec, True) for rec, _ in list(variants)]
+        variants += [(rec, True, 1) for rec, _, _ in list(variants)]
+    if ahead and ahead > 1:
+        variants += [(rec, with_rt, ahead) for rec, with_rt, _ in list(variants) if rec]
     out: list[Row] = []
     for rate in rates:
-        for rec, with_rt in variants:
-            out += _rows_of(realtime(rate, seconds, rec, with_rt), pp, seconds)
+        for rec, with_rt, w in variants:
+            out += _rows_of(realtime(rate, seconds, rec, with_rt, w), pp, seconds)
     return out
 
 
 def _rows_of(r: dict, pp: dict, seconds: float) -> list[Row]:
     rate = r['rate_hz']
-    tag = _tag(rate, seconds, r['record'], r['rt'])
+    tag = _tag(rate, seconds, r['record'], r['rt'], r['ahead'])
     at_1k = rate >= 1000.0
     cpu = ', '.join(f'{k} {v:.2f}' for k, v in sorted(r['cpu_by_node'].items()))
     note = (f"exit {r['code']}, {r['ticks']:.0f} ticks, wake-up p99 {r['wake_p99_us']:.0f} us, "
@@ -137,10 +149,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument('--rates', default='200,500,1000')
     p.add_argument('--record', action='store_true', help='also with the recorder')
     p.add_argument('--rt', action='store_true', help='also with the real-time settings')
+    p.add_argument('--ahead', type=int, metavar='W',
+                   help='also each recorded run with the reference W samples ahead')
     p.add_argument('--json', help='write the rows there too')
     a = p.parse_args(argv)
     table = rows(seconds=a.seconds, rates=tuple(float(x) for x in a.rates.split(',')),
-                 record=a.record, rt=a.rt)
+                 record=a.record, rt=a.rt, ahead=a.ahead)
     print_table(table)
     if a.json:
         import dataclasses

@@ -201,13 +201,21 @@ def _plant(steps: int, warmup: int, kind: str) -> None:
 
 
 def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
-            timeout_s: float = 120.0, qos: str = 'depth10', messages: str = 'objects') -> dict:
+            timeout_s: float = 120.0, qos: str = 'depth10', messages: str = 'objects',
+            profile: str = 'default') -> dict:
     """Run the 3-process ping-pong and return rate (round trips/s) and latency (us).
+
+    ``profile`` 'graph': the processes get the graph's Fast DDS profile, as the supervisor gives
+    its nodes (config/fastdds_graph.xml: 4 s lease, 50 ms writer heartbeat); 'default': Fast
+    DDS's defaults.
 
     The controllers are stopped with SIGINT afterwards; ``ctrl_exit_s`` is how long they took
     (inf when they had to be killed).
     """
     env = ros_env()
+    if profile == 'graph':
+        from cg_bringup.supervisor import node_environment
+        env = node_environment(env)
     env['CG_PP_QOS'] = qos
     env['CG_PP_MSG'] = messages
     me = os.path.abspath(__file__)
@@ -235,6 +243,7 @@ def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
     result['executor'] = executor
     result['qos'] = qos
     result['messages'] = messages
+    result['profile'] = profile
     return result
 
 
@@ -286,6 +295,12 @@ def rows(quick: bool = False) -> list[Row]:
                    raw['rate'], 'same with JointState objects', events['rate'],
                    note=f"p50 {raw['p50_us']:.0f} us, p99 {raw['p99_us']:.0f} us, "
                    f"CPU {raw['cpu_ms_per_step']:.2f} ms/round trip"))
+    # The graph's own transport settings: the like-for-like reference of the lock-step graph.
+    graph = measure(steps, 'events_once', messages='raw', profile='graph')
+    out.append(Row("ping-pong 3 proc, serialised bytes, the graph's Fast DDS profile "
+                   '(round trips/s)', graph['rate'], "the same, Fast DDS's defaults", raw['rate'],
+                   note=f"p50 {graph['p50_us']:.0f} us, p99 {graph['p99_us']:.0f} us, "
+                   f"CPU {graph['cpu_ms_per_step']:.2f} ms/round trip"))
     for kind in EXECUTORS:
         for sig in (signal.SIGINT, signal.SIGTERM):
             took = shutdown_check(kind, sig)

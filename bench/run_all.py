@@ -40,7 +40,8 @@ __all__ = ['BENCHMARKS', 'machine', 'main']
 BENCHMARKS: dict[str, Callable[[bool, float | None], list[Row]]] = {
     'pingpong': lambda q, m: ref_pingpong.rows(q),
     'lockstep': lambda q, m: bench_lockstep.rows(q),
-    'realtime': lambda q, m: bench_realtime.rows(q, rates=(500.0, 1000.0), record=True, rt=True),
+    'realtime': lambda q, m: bench_realtime.rows(q, rates=(500.0, 1000.0), record=True, rt=True,
+                                                 ahead=50),
     'recorder': lambda q, m: bench_recorder.rows(q),
     'analysis': lambda q, m: bench_analysis.rows(q),
     'study': lambda q, m: study_rows.rows(q),

@@ -6,7 +6,8 @@
   every participant talks UDPv4 over the bridge. Loaded through FASTRTPS_DEFAULT_PROFILES_FILE
   (Fast DDS 2.x, ROS 2 Jazzy) / FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x), see compose.yaml.
   The 4 s participant lease is the graph's own (ros2_ws/src/cg_bringup/config/fastdds_graph.xml,
-  docs/faults.md): a node that dies without goodbye leaves the others' view within 4 s.
+  docs/faults.md): a node that dies without goodbye leaves the others' view within 4 s; so is the
+  writers' 50 ms heartbeat (a lost sample is repaired within 50 ms, not Fast DDS's 3 s).
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -29,4 +30,9 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="cg_udpv4_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -94,6 +94,11 @@ def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | 
     analysis = analyse(runs, run_dir)
     deviation = {name: compare_with_simulation(run.result, cases[name])
                  for name, run in zip(cases, runs)}
+    for name, run in zip(cases, runs):
+        if len(run.result.t) != cases[name].n_steps:  # say why the comparison fails
+            analysis.notices.append(
+                f'the {name} bag holds {len(run.result.t)} of {cases[name].n_steps} samples: '
+                f'the recording is incomplete (see {run_dir / "logs" / name})')
     ad, bl = analysis.metrics
     ratio = (bl.rms_alpha_minus_nominal_last_period / ad.rms_alpha_minus_nominal_last_period
              if ad.rms_alpha_minus_nominal_last_period > 0 else float('inf'))
@@ -129,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps(as_json(metrics, {'summary': summary}), indent=2) + '\n')
         print(f'metrics written to {args.json}')
     print(metrics_table(metrics, steps=False))
+    for notice in summary['notices']:
+        print(f'notice: {notice}')
     dev = summary['max_abs_bag_minus_simulation']
     ratio = summary['error_reduction_last_period']
     print(f'error reduction RMS(alpha - nominal), last period: {ratio:.2f}x (paper: >= 5)')

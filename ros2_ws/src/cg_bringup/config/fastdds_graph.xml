@@ -4,8 +4,14 @@
   default is 20 s). A node that dies without saying goodbye (SIGKILL, a crash) then vanishes from
   every other participant's view of the graph within 4 s instead of 20 s, so the checks for
   another graph on the domain (docs/faults.md) do not mistake a just-killed node for a live one,
-  and a respawned node is not shown twice for long. Everything else stays at Fast DDS's defaults
-  (shared memory + UDPv4 on the host).
+  and a respawned node is not shown twice for long.
+  Writers: a heartbeat every 50 ms (Fast DDS's default is 3 s). A reliable reader delivers in
+  order, so one sample lost on the way (a loaded machine: the reader's shared-memory port
+  overflowed) holds back every later sample of that writer until the next heartbeat brings the
+  repair. With 3 s the plant could end its run before the repair came, and the recorder missed the
+  last samples (demo under load: 121 of 400 in 1 of 4 runs); acknowledgements come once per
+  heartbeat too, so the end-of-run drain (wait_for_all_acked) took up to 3 s per publisher.
+  Everything else stays at Fast DDS's defaults (shared memory + UDPv4 on the host).
   The supervisor and the launch file set FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x, ROS 2
   Jazzy) and FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x) to this file for the nodes they start,
   unless one of them is set already (your own profile wins).
@@ -21,4 +27,9 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="cg_mrac_graph_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

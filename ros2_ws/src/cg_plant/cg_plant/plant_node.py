@@ -78,6 +78,9 @@ GHOST_GRACE_S = 6.0
 #: Before step 0 the plant watches the graph at least this long (DDS discovery: a recorder or
 #: another graph already on the domain is seen before the plant decides there is none).
 DISCOVERY_S = 3.0
+#: At the run's end the plant waits up to this long per publisher for every subscriber's
+#: acknowledgement (one heartbeat, 50 ms with config/fastdds_graph.xml, when nothing was lost).
+DRAIN_ACK_S = 1.0
 #: Topics only this graph's own node publishes (the plant: the first two).
 _OWN_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/output',
                '/reference')
@@ -473,8 +476,13 @@ class PlantNode(Node):
         self._stop_clock()
         if stop_signal() is not None:
             return  # stopped by a signal: end at once
-        for pub in (self._pub_applied, self._pub_state, self._pub_diag):
-            pub.wait_for_all_acked(Duration(seconds=1.0))
+        late = [pub.topic_name for pub in (self._pub_applied, self._pub_state, self._pub_diag)
+                if not pub.wait_for_all_acked(Duration(seconds=DRAIN_ACK_S))]
+        if late:
+            # A subscriber (the recorder) did not confirm the end of the run: it may miss it.
+            self.get_logger().warning(f'not every subscriber acknowledged {", ".join(late)} '
+                                      f'within {DRAIN_ACK_S:g} s of the end: a recording may '
+                                      'lack the last samples')
 
     def on_shutdown(self) -> None:
         """Log the run summary (steps/s, faults, the real-time report)."""

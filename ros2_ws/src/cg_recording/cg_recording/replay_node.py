@@ -63,6 +63,7 @@ from dataclasses import dataclass, field
 import math
 import os
 from pathlib import Path
+import re
 import signal
 import sys
 import tempfile
@@ -108,9 +109,10 @@ _EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8"?>\n'
 
 
 def _fastdds_profile() -> str:
-    """Return the graph's Fast DDS profile (config/fastdds_graph.xml) plus the writers' one."""
+    """Return the graph's Fast DDS profile (config/fastdds_graph.xml), writer profile swapped."""
     graph = find_share_file('cg_bringup', 'config/fastdds_graph.xml')
     text = graph.read_text(encoding='utf-8') if graph is not None else _EMPTY_PROFILES
+    text = re.sub(r'[ \t]*<data_writer\b.*?</data_writer>\s*', '', text, flags=re.DOTALL)
     return text.replace('</profiles>', _WRITER_PROFILE + '</profiles>')
 
 
