@@ -22,6 +22,8 @@ import subprocess
 import sys
 import tempfile
 
+from cg_recording.replay_node import without_writer_profiles
+
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'config' / 'fastdds_graph.xml'
 VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
@@ -29,9 +31,8 @@ STAMP = re.compile(r'\[(\d+\.\d+)\]')
 
 
 def _without_writer_profile(path: Path) -> Path:
-    text = re.sub(r'[ \t]*<data_writer\b.*?</data_writer>\s*', '', PROFILE.read_text(),
-                  flags=re.DOTALL)
-    path.write_text(text)
+    """Write the graph's profile without its data_writer profile to ``path``."""
+    path.write_text(without_writer_profiles(PROFILE.read_text()))
     return path
 
 

@@ -10,7 +10,8 @@
   overflowed) holds back every later sample of that writer until the next heartbeat brings the
   repair. With 3 s the plant could end its run before the repair came, and the recorder missed the
   last samples (demo under load: 121 of 400 in 1 of 4 runs); acknowledgements come once per
-  heartbeat too, so the end-of-run drain (wait_for_all_acked) took up to 3 s per publisher.
+  heartbeat too, so the plant's end-of-run wait for them (wait_for_all_acked, 1 s per publisher)
+  took 2.0-2.6 s; now 0.06 s (bench/loaded_demo.py).
   Everything else stays at Fast DDS's defaults (shared memory + UDPv4 on the host).
   The supervisor and the launch file set FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x, ROS 2
   Jazzy) and FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x) to this file for the nodes they start,

@@ -85,7 +85,7 @@ from rosgraph_msgs.msg import Clock
 import yaml
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_NO_ANSWER', 'EXIT_NO_SUBSCRIBER', 'Replay', 'ReplayResult',
-           'load_bag', 'main', 'offered_profile', 'replay']
+           'load_bag', 'main', 'offered_profile', 'replay', 'without_writer_profiles']
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_SUBSCRIBER = 3
@@ -108,12 +108,16 @@ _EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8"?>\n'
                    '</profiles>\n')
 
 
+def without_writer_profiles(text: str) -> str:
+    """Return a Fast DDS profile document (XML text) with its data_writer profiles removed."""
+    return re.sub(r'[ \t]*<data_writer\b.*?</data_writer>\s*', '', text, flags=re.DOTALL)
+
+
 def _fastdds_profile() -> str:
     """Return the graph's Fast DDS profile (config/fastdds_graph.xml), writer profile swapped."""
     graph = find_share_file('cg_bringup', 'config/fastdds_graph.xml')
     text = graph.read_text(encoding='utf-8') if graph is not None else _EMPTY_PROFILES
-    text = re.sub(r'[ \t]*<data_writer\b.*?</data_writer>\s*', '', text, flags=re.DOTALL)
-    return text.replace('</profiles>', _WRITER_PROFILE + '</profiles>')
+    return without_writer_profiles(text).replace('</profiles>', _WRITER_PROFILE + '</profiles>')
 
 
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
