@@ -40,56 +40,26 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Sequence
 
-from cg_mrac.design import design_mrac, nominal_loop
-from cg_mrac.laws import make_law
+from cg_mrac.design import design_mrac
+from cg_mrac.elementwise import ARRAY
+from cg_mrac.law_core import LawCore, StepResult
+from cg_mrac.laws import law_settings, LAWS
 from cg_plant.actuator import chain_row, chain_step, delay_split
 from cg_plant.admire import pitch_model
 from cg_plant.plant import zoh
+from cg_plant.reference import reference_values
 from cg_sim.scenario import Scenario
 import numpy as np
 
-__all__ = ['BatchResult', 'reference_values', 'run_batch', 'schedule_positions']
+__all__ = ['BatchResult', 'run_batch', 'schedule_positions']
 
-_MODS = {'none': 0, 'sigma': 1, 'e': 2}
 #: |x| or |u| beyond this (or non-finite) freezes a scenario: it is unstable beyond doubt.
 HARD_BOUND = 1.0e3
 
 
-def reference_values(ref, k: np.ndarray, dt_ns: int) -> np.ndarray:
-    """``cg_plant.reference.reference_value`` for the steps ``k`` (int array), vectorised."""
-    t_ns = np.asarray(k, dtype=np.int64) * np.int64(dt_ns)
-    start_ns = np.int64(int(round(ref.t_start_s * 1e9)))
-    if ref.profile == 'sequence':
-        out = np.zeros(t_ns.shape)
-        for t_i, v_i in zip(ref.sequence[0::2], ref.sequence[1::2]):
-            out = np.where(t_ns >= np.int64(int(round(t_i * 1e9))), v_i, out)
-        return out
-    a = ref.amplitude_rad
-    if ref.profile == 'step':
-        out = np.full(t_ns.shape, a)
-    else:
-        period_ns = np.int64(int(round(ref.period_s * 1e9)))
-        phase_ns = t_ns - start_ns
-        if ref.profile == 'doublet':
-            out = np.where(phase_ns >= period_ns, 0.0, np.where(2 * phase_ns < period_ns, a, -a))
-        else:
-            out = np.where(2 * (phase_ns % period_ns) < period_ns, a, -a)
-    return np.where(t_ns < start_ns, 0.0, out)
-
-
 def schedule_positions(plant_settings, k: np.ndarray) -> np.ndarray:
-    """c.g. position s at steps ``k``, the same floats as ``schedule.position(k * dt_s)``."""
-    sch = plant_settings.schedule()
-    t = np.asarray(k, dtype=float) * plant_settings.dt_s
-    kind = plant_settings.cg_schedule
-    if kind == 'linear':
-        frac = (t - sch.t_start_s) / (sch.t_end_s - sch.t_start_s)
-        mid = sch.s_start + frac * (sch.s_end - sch.s_start)
-        return np.where(t <= sch.t_start_s, float(sch.s_start),
-                        np.where(t >= sch.t_end_s, float(sch.s_end), mid))
-    if kind == 'step':
-        return np.where(t >= sch.t_step_s, float(sch.s_after), float(sch.s_before))
-    return np.full(t.shape, float(sch.s))
+    """c.g. position s at steps ``k``: the plant's own ``schedule().positions(k dt)``."""
+    return plant_settings.schedule().positions(np.asarray(k, dtype=float) * plant_settings.dt_s)
 
 
 class _PlantTable:
@@ -162,7 +132,8 @@ class BatchResult:
     sq_nominal, sq_baseline : (B, W) sums of (alpha - alpha_ref)^2 against the scenario's
         nominal / baseline run in the batch (NaN where none was given); rad^2.
     sq_e : (B, W) sum of |e|^2.  n_adapt, n_proj : (B, W) samples outside the dead zone /
-        with a projection acting.  K_z (B, W, 2), K_r, K_i (B, W): gains at each window end.
+        with a projection acting.  K_z (B, W, 2), K_r, K_i, K_u (B, W): gains at each window
+        end.
     quarter_max, quarter_min : (B, W, 4) largest / smallest alpha - r (rad) over each quarter
         of each window (sample k of window w is in quarter 4 (k mod window_steps) //
         window_steps); ``quarter_range()`` their difference.
@@ -190,7 +161,12 @@ class BatchResult:
     quarter_min: np.ndarray
     u_quarter_max: np.ndarray
     u_quarter_min: np.ndarray
+    K_u: np.ndarray | None = None
     history: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.K_u is None:  # laws without the composite law's gain on u_bl
+            self.K_u = np.zeros_like(self.K_r)
 
     def window_rms(self, which: str = 'nominal') -> np.ndarray:
         """(B, W) RMS per window of alpha minus the nominal / baseline run, or of |e|."""
@@ -207,75 +183,67 @@ class BatchResult:
             return hi - lo
 
 
-def _law_arrays(scenarios: Sequence[Scenario], design) -> dict[str, np.ndarray]:
-    """Per-scenario law parameters, read from the law objects (structure and gains)."""
-    cols: dict[str, list] = {k: [] for k in (
-        'gz', 'gr', 'gi', 'eps', 'm0sq', 'norm', 'mask0', 'mask1', 'kr', 'ki', 'kz_max',
-        'kr_max', 'ki_max', 'eps_p', 'adapt', 'on', 'mod', 'sigma', 'tau', 'uin', 'eps_a',
-        'nomref', 'nf_k', 'nf_win')}
-    for sc in scenarios:
-        law = make_law(sc.law, sc.mrac, design)
-        cfg = law.settings
-        g_z, g_r, g_i, eps = law.gains()
-        for key, val in (('gz', g_z), ('gr', g_r), ('gi', g_i), ('eps', eps),
-                         ('m0sq', cfg.m0 * cfg.m0), ('norm', law.normalised),
-                         ('mask0', law.kz_mask[0]), ('mask1', law.kz_mask[1]),
-                         ('kr', law.uses_kr), ('ki', law.uses_ki), ('kz_max', cfg.kz_max),
-                         ('kr_max', cfg.kr_max), ('ki_max', cfg.ki_max), ('eps_p', cfg.eps_p),
-                         ('adapt', cfg.adaptation_enabled and sc.mrac_enabled),
-                         ('on', sc.mrac_enabled), ('mod', _MODS[cfg.modification]),
-                         ('sigma', cfg.sigma), ('tau', cfg.adapt_filter_tau_s),
-                         ('uin', law.uses_input), ('eps_a', cfg.epsilon_a),
-                         ('nomref', law.nominal_reference), ('nf_k', cfg.noise_floor_k),
-                         ('nf_win', cfg.noise_window_s)):
-            cols[key].append(val)
-    return {k: np.array(v) for k, v in cols.items()}
+class _LawGroups:
+    """The scenarios of a batch grouped by law structure, each group one ``LawCore``."""
+
+    def __init__(self, scs: Sequence[Scenario], design) -> None:
+        keys: dict[tuple, list[int]] = {}
+        self.settings = []
+        for i, sc in enumerate(scs):
+            cfg = sc.mrac if sc.mrac is not None else law_settings(sc.law)
+            self.settings.append(cfg)
+            keys.setdefault((sc.law, cfg.error_model), []).append(i)
+        B = len(scs)
+        self.groups = []
+        for (name, _), idx in keys.items():
+            core = LawCore(LAWS[name], [self.settings[i] for i in idx], design, ARRAY,
+                           enabled=[scs[i].mrac_enabled for i in idx])
+            whole = len(idx) == B  # one group: whole arrays, no gather / scatter
+            self.groups.append((core, None if whole else np.array(idx)))
+        self.on = np.array([sc.mrac_enabled for sc in scs])
+        #: adaptation on (MRAC on, adaptation_enabled, not frozen)
+        self.adapting = self.on & np.array([c.adaptation_enabled for c in self.settings])
+        self.B = B
+
+    def gains(self) -> tuple[np.ndarray, ...]:
+        """Return the gains now (K_{k+1} after a step): K_z0, K_z1, K_r, K_i, K_u, each (B,)."""
+        names = ('K_z0', 'K_z1', 'K_r', 'K_i', 'K_u')
+        if len(self.groups) == 1 and self.groups[0][1] is None:
+            core = self.groups[0][0]
+            return tuple(np.array(getattr(core, n), dtype=float) for n in names)
+        out = tuple(np.zeros(self.B) for _ in names)
+        for core, idx in self.groups:
+            for arr, n in zip(out, names):
+                arr[idx] = getattr(core, n)
+        return out
+
+    def step(self, y0, y1, r, u_prev, dt_s):
+        """Step every group; returns the per-scenario outputs as (B,) arrays."""
+        if len(self.groups) == 1 and self.groups[0][1] is None:
+            return self.groups[0][0].step(y0, y1, r, u_prev, dt_s)
+        out = None
+        for core, idx in self.groups:
+            o = core.step(y0[idx], y1[idx], r[idx], u_prev[idx], dt_s)
+            if out is None:
+                out = {f: np.zeros(self.B, dtype=np.asarray(getattr(o, f)).dtype)
+                       for f in _OUT_FIELDS}
+                out['estimate'] = [np.zeros(self.B) for _ in range(3)]
+            for f in _OUT_FIELDS:
+                out[f][idx] = getattr(o, f)
+            for j in range(3):
+                out['estimate'][j][idx] = o.estimate[j]
+        return StepResult(**out)
+
+    def zero(self, mask) -> None:
+        """Back to the initial state for the scenarios where ``mask`` holds."""
+        for core, idx in self.groups:
+            core.zero(mask if idx is None else mask[idx])
+        self.adapting = self.adapting & ~mask
 
 
-def _euler_vec(th0, th1, y0, y1, dt, tmax, eps_p):
-    """projection.euler_step for B 2-vectors (th0, th1) with rates (y0, y1)."""
-    denom = eps_p * tmax ** 2
-    f = ((1.0 + eps_p) * (th0 * th0 + th1 * th1) - tmax ** 2) / denom
-    c = 2.0 * (1.0 + eps_p)
-    g0 = c * th0 / denom
-    g1 = c * th1 / denom
-    g_y = g0 * y0 + g1 * y1
-    act = (f > 0.0) & (g_y > 0.0)
-    if act.any():
-        with np.errstate(divide='ignore', invalid='ignore'):
-            w = g_y / (g0 * g0 + g1 * g1)
-        y0 = np.where(act, y0 - g0 * w * f, y0)
-        y1 = np.where(act, y1 - g1 * w * f, y1)
-    n0 = th0 + dt * y0
-    n1 = th1 + dt * y1
-    norm = np.sqrt(n0 * n0 + n1 * n1)
-    over = norm > tmax
-    if over.any():
-        with np.errstate(divide='ignore', invalid='ignore'):
-            scale = tmax / norm
-        n0 = np.where(over, n0 * scale, n0)
-        n1 = np.where(over, n1 * scale, n1)
-    return n0, n1, act | over
-
-
-def _euler_scalar(th, y, dt, tmax, eps_p):
-    """projection.euler_step for B scalars (1-vectors)."""
-    denom = eps_p * tmax ** 2
-    f = ((1.0 + eps_p) * (th * th) - tmax ** 2) / denom
-    g = 2.0 * (1.0 + eps_p) * th / denom
-    g_y = g * y
-    act = (f > 0.0) & (g_y > 0.0)
-    if act.any():
-        with np.errstate(divide='ignore', invalid='ignore'):
-            w = g_y / (g * g)
-        y = np.where(act, y - g * w * f, y)
-    new = th + dt * y
-    norm = np.sqrt(new * new)
-    over = norm > tmax
-    if over.any():
-        with np.errstate(divide='ignore', invalid='ignore'):
-            new = np.where(over, new * (tmax / norm), new)
-    return new, act | over
+_OUT_FIELDS = ('u_ad', 'e0', 'e1', 'e_norm', 'e_dz', 'in_deadzone', 'projecting', 'K_z0',
+               'K_z1', 'K_r', 'K_i', 'K_u', 'z_m0', 'z_m1', 'm', 'dead_zone', 'gain_z', 'gain_r',
+               'change')
 
 
 def _chunk_statistics(acc: dict[str, np.ndarray], A: np.ndarray, U: np.ndarray, E2: np.ndarray,
@@ -362,19 +330,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     K0, K1, F = float(bd.K[0, 0]), float(bd.K[0, 1]), float(bd.F)
     k_i = np.array([sc.baseline.k_i for sc in scs], dtype=float)
     Ab, Bb = zoh(bd.A_cl, bd.B_cl, dt_s)
-    d = design_mrac()
-    T10, T11 = float(d.T[1, 0]), float(d.T[1, 1])
-    PB0, PB1 = float(d.PB[0]), float(d.PB[1])
-    sgn = float(d.sgn_lambda)
-    b_force = float(d.b_force)
-    Am, Bm = zoh(d.A_m, d.B_m, dt_s)
-    L = _law_arrays(scs, d)
-    adapt_any = bool(L['adapt'].any())
-    use_kr, use_ki = L['kr'].astype(bool), L['ki'].astype(bool)
-    norm = L['norm'].astype(bool)
-    mod = L['mod']
-    sig = L['sigma']
-    any_mod = bool((mod != 0).any())
+    laws = _LawGroups(scs, design_mrac())
 
     # plant, reference, noise sources
     table = _PlantTable(dt_s)
@@ -406,7 +362,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         if ref.profile == 'sequence':
             key = (tuple(sorted(ref.__dict__.items())), False)
         else:
-            key = ((ref.profile, ref.period_s, ref.t_start_s), True)
+            key = ((ref.profile, ref.period_s, ref.t_start_s, ref.unit_s, ref.sweep_low_rad_s,
+                    ref.sweep_high_rad_s), True)
         ref_groups.setdefault(key, []).append(i)
         variant = ((None if math.isnan(CH['bw'][i]) else float(CH['bw'][i]), float(CH['frac'][i]))
                    if chain_any else None)
@@ -418,40 +375,17 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     x0 = np.zeros(B)
     x1 = np.zeros(B)
     integ = np.zeros(B)
-    REF = np.zeros((4, B))  # [x_ref (baseline nominal loop), z_m (MRAC reference model)]
-    M_ref = np.zeros((4, 4))
-    M_ref[:2, :2], M_ref[2:, 2:] = Ab, Am
-    b_ref = np.array([Bb[0, 0], Bb[1, 0], Bm[0, 0], Bm[1, 0]])
-    Kz0 = np.zeros(B)
-    Kz1 = np.zeros(B)
-    Kr = np.zeros(B)
-    Ki = np.zeros(B)
-    xi = np.zeros(B)
-    zero = np.zeros(B)
-    FLT = np.zeros((5, B))  # low-passed [e0, e1, z0, z1, r] (adapt_filter_tau_s > 0)
-    filt = L['tau'] > 0.0
-    any_filt = bool(filt.any())
-    f_pole = np.array([math.exp(-dt_s / t) if t > 0.0 else 0.0 for t in L['tau']])
-    uin = L['uin'].astype(bool)
-    any_uin = bool(uin.any())
-    u_prev = np.zeros(B)  # the elevator applied over the previous sample (input-aware laws)
-    eps_a = L['eps_a']
-    any_eps_a = bool((eps_a != 0.0).any())
-    nomref = L['nomref'].astype(bool)
-    any_nomref = bool(nomref.any())
-    loop = nominal_loop(dt_s) if any_nomref else None
-    NOM = np.zeros((6, B))  # nominal-loop reference model (laws with nominal_reference)
-    nf = (L['nf_k'] > 0.0) & filt
-    any_nf = bool(nf.any())
-    nf_k = L['nf_k']
-    nf_b = np.exp(-dt_s / L['nf_win'])
-    nf_gain = (1.0 - f_pole) / (1.0 + f_pole)
-    NV = np.zeros(B)  # running mean of |e - e_filtered|^2 (noise_floor_k > 0)
-    NW = np.zeros(B)  # the same mean of 1 (NV / NW is unbiased from the first sample)
+    x_ref0 = np.zeros(B)  # the baseline's nominal loop (y_ref = x_ref0)
+    x_ref1 = np.zeros(B)
+    Ab_ = tuple(float(v) for v in Ab.ravel())
+    Bb_ = (float(Bb[0, 0]), float(Bb[1, 0]))
+    u_prev = np.zeros(B)  # the elevator over the previous sample (the surface behind a servo)
+    servo = ~np.isnan(CH['bw']) if chain_any else np.zeros(B, dtype=bool)
+    any_servo = bool(servo.any())
 
     shape = (B, n_win)
     acc = {k: np.zeros(shape) for k in ('sq_nominal', 'sq_baseline', 'sq_e', 'n_adapt',
-                                        'n_proj', 'K_r', 'K_i')}
+                                        'n_proj', 'K_r', 'K_i', 'K_u')}
     for name in ('q', 'uq'):
         acc[name + 'max'] = np.full(shape + (4,), -np.inf)
         acc[name + 'min'] = np.full(shape + (4,), np.inf)
@@ -463,20 +397,11 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     has_nom, has_bl = nom >= 0, bli >= 0
     nom_i, bl_i = np.where(has_nom, nom, 0), np.where(has_bl, bli, 0)
     hist_names = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'K_z0', 'K_z1',
-                  'K_r', 'K_i', 'e_norm', 'in_deadzone', 'projecting', 'deflection')
+                  'K_r', 'K_i', 'K_u', 'e_norm', 'in_deadzone', 'projecting', 'deflection',
+                  'a21_hat', 'a22_hat', 'b2_hat', 'change', 'dead_zone', 'e_dz')
     hist = {k: np.zeros((B, n)) for k in hist_names} if record else {}
 
-    gz, gr, gi, eps, m0sq = L['gz'], L['gr'], L['gi'], L['eps'], L['m0sq']
-    mask0, mask1 = L['mask0'], L['mask1']
-    kz_max, kr_max, ki_max, eps_p = L['kz_max'], L['kr_max'], L['ki_max'], L['eps_p']
-    adapt = L['adapt'].astype(bool)
-    on = L['on'].astype(bool)
-    # homogeneous batches (one law per batch, as the study groups them) skip whole branches;
-    # every skipped operation is exact (x * 1, x / 1, x + 0) in the one-at-a-time law
-    all_norm, any_norm = bool(norm.all()), bool(norm.any())
-    any_kr, any_ki = bool(use_kr.any()), bool(use_ki.any())
-    mask0_one = bool((mask0 == 1.0).all())
-    mask1_one, mask1_zero = bool((mask1 == 1.0).all()), bool((mask1 == 0.0).all())
+    on = laws.on
     chunk_steps = max(1, min(int(chunk_steps), n))
     buf = {k: np.zeros((chunk_steps, B)) for k in ('alpha', 'u', 'e2', 'go', 'proj')}
 
@@ -491,11 +416,11 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         R = np.empty((nc, B))
         for (_, unit), members in ref_groups.items():
             ref = scs[members[0]].reference
-            if unit:  # square / step / doublet: a unit wave times each amplitude (exact)
+            if unit:  # a unit profile times each amplitude (exact: +/-1, 0 or a sine times a)
                 R[:, members] = (reference_values(dataclasses.replace(ref, amplitude_rad=1.0),
-                                                  ks, dt_ns)[:, None] * amp[members])
+                                                  ks * dt_ns)[:, None] * amp[members])
             else:
-                R[:, members] = reference_values(ref, ks, dt_ns)[:, None]
+                R[:, members] = reference_values(ref, ks * dt_ns)[:, None]
         S = np.empty((nc, B), dtype=np.int64)
         for key, members in cg_groups.items():
             s_k = schedule_positions(scs[members[0]].plant, ks)
@@ -523,109 +448,17 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 y0, y1 = x0, x1
             # baseline (BaselineController.step): y_ref = C x_ref = x_ref[0]
             u_bl = -(K0 * y0 + K1 * y1) + F * r - k_i * integ
-            integ = integ + dt_s * (y0 - REF[0])
-            # MRAC (AdaptiveLaw.step)
-            zm0, zm1 = REF[2], REF[3]  # nominal_reference: G NOM, set below
-            z0 = y0
-            z1 = T10 * y0 + T11 * y1
-            if any_uin:
-                z1 = np.where(uin, z1 + b_force * u_prev, z1)
-            e0 = z0 - zm0
-            e1 = z1 - zm1
-            e2 = e0 * e0 + e1 * e1
-            e_norm = np.sqrt(e2)
-            if any_filt:  # AdaptiveLaw: the adaptation uses e, z, r low-passed alike
-                FLT = np.where(filt, f_pole * FLT + (1.0 - f_pole) * np.array([e0, e1, z0, z1, r]),
-                               0.0)
-                ea0 = np.where(filt, FLT[0], e0)
-                ea1 = np.where(filt, FLT[1], e1)
-                za0 = np.where(filt, FLT[2], z0)
-                za1 = np.where(filt, FLT[3], z1)
-                ra = np.where(filt, FLT[4], r)
-                ea_norm = np.where(filt, np.sqrt(ea0 * ea0 + ea1 * ea1), e_norm)
-            else:
-                ea0, ea1, ea_norm, za0, za1, ra = e0, e1, e_norm, z0, z1, r
-            floor = eps_a
-            if any_nf:  # AdaptiveLaw: the noise-aware floor of the dead zone
-                dd0 = e0 - ea0
-                dd1 = e1 - ea1
-                NV = np.where(nf, nf_b * NV + (1.0 - nf_b) * (dd0 * dd0 + dd1 * dd1), 0.0)
-                NW = np.where(nf, nf_b * NW + (1.0 - nf_b), 1.0)
-                floor = np.where(nf, eps_a + nf_k * np.sqrt(NV / NW * nf_gain), eps_a)
-            u_ad = -(Kz0 * z0 + Kz1 * z1)
-            if any_kr:
-                u_ad = u_ad + Kr * r
-            if any_ki:
-                u_ad = u_ad - Ki * xi
-            if all_norm:
-                m2 = m0sq + (za0 * za0 + za1 * za1) + ra * ra
-                m = np.sqrt(m2)
-                in_dz = ea_norm / m <= (eps + floor / m if any_eps_a or any_nf else eps)
-            elif any_norm:
-                m2 = np.where(norm, m0sq + (za0 * za0 + za1 * za1) + ra * ra, 1.0)
-                m = np.sqrt(m2)
-                in_dz = np.where(norm, ea_norm / m, ea_norm) <= (
-                    np.where(norm, eps + floor / m, eps) if any_eps_a or any_nf else eps)
-            else:
-                m2 = m = None
-                in_dz = ea_norm <= eps
+            integ = integ + dt_s * (y0 - x_ref0)
+            x_ref0, x_ref1 = (Ab_[0] * x_ref0 + Ab_[1] * x_ref1 + Bb_[0] * r,
+                              Ab_[2] * x_ref0 + Ab_[3] * x_ref1 + Bb_[1] * r)
+            # MRAC (cg_mrac.law_core, the code AdaptiveLaw.step runs)
+            o = laws.step(y0, y1, r, u_prev, dt_s)
+            u_ad = o.u_ad
             if record:
-                hist['K_z0'][:, k], hist['K_z1'][:, k] = Kz0, Kz1
-                hist['K_r'][:, k], hist['K_i'][:, k] = Kr, Ki
-            if adapt_any:
-                go = adapt & ~in_dz
-                if go.any():
-                    s_e = (ea0 * PB0 + ea1 * PB1) * sgn
-                    gs = gz * s_e
-                    kd0 = gs * (za0 if mask0_one else za0 * mask0)
-                    if m2 is not None:
-                        kd0 = kd0 / m2
-                    if any_mod:
-                        lz, lr, li = (np.where(mod == 1, g * sig, np.where(
-                            mod == 2, g * sig * np.abs(s_e) / (1.0 if m is None else m), 0.0))
-                            for g in (gz, gr, gi))
-                        kd0 = kd0 - lz * Kz0
-                    if mask1_zero:
-                        n0, p_z = _euler_scalar(Kz0, kd0, dt_s, kz_max, eps_p)
-                        n1 = zero
-                    else:
-                        kd1 = gs * (za1 if mask1_one else za1 * mask1)
-                        if m2 is not None:
-                            kd1 = kd1 / m2
-                        if any_mod:
-                            kd1 = kd1 - lz * Kz1
-                        n0, n1, p_z = _euler_vec(Kz0, Kz1, kd0, kd1, dt_s, kz_max, eps_p)
-                    Kz0 = np.where(go, n0, Kz0)
-                    Kz1 = np.where(go, n1, Kz1)
-                    proj = p_z
-                    if any_kr:
-                        kdr = -gr * s_e * ra
-                        if m2 is not None:
-                            kdr = kdr / m2
-                        if any_mod:
-                            kdr = kdr - lr * Kr
-                        nr, p_r = _euler_scalar(Kr, kdr, dt_s, kr_max, eps_p)
-                        Kr = np.where(go & use_kr, nr, Kr)
-                        proj = proj | (p_r & use_kr)
-                    if any_ki:
-                        kdi = gi * s_e * xi
-                        if m2 is not None:
-                            kdi = kdi / m2
-                        if any_mod:
-                            kdi = kdi - li * Ki
-                        ni, p_i = _euler_scalar(Ki, kdi, dt_s, ki_max, eps_p)
-                        Ki = np.where(go & use_ki, ni, Ki)
-                        proj = proj | (p_i & use_ki)
-                    proj = proj & go
-                    b_go[j] = go
-                    b_proj[j] = proj
-            if any_ki:
-                xi = np.where(use_ki, xi + dt_s * (y0 - r), 0.0)
-            # both reference models (x_ref and z_m) advance: [x_ref; z_m] = M [x_ref; z_m] + b r
-            REF = M_ref @ REF + b_ref[:, None] * r
-            if any_nomref:  # its z_m is G NOM, in the rows of the A_m model's z_m
-                NOM = loop.M @ NOM + loop.b[:, None] * r
-                REF[2:] = np.where(nomref, loop.G @ NOM, REF[2:])
+                k_prev = (o.K_z0, o.K_z1, o.K_r, o.K_i, o.K_u)
+            b_go[j] = ~o.in_deadzone & laws.adapting
+            b_proj[j] = o.projecting
+            e2 = o.e0 * o.e0 + o.e1 * o.e1
             # plant (PitchPlant.step)
             u = u_bl + u_ad
             if has_lim_any:
@@ -644,19 +477,26 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 x0, x1 = p[0] * x0 + p[1] * x1 + p[4] * u, p[2] * alpha + p[3] * x1 + p[5] * u
             b_alpha[j] = alpha
             b_u[j] = u
-            u_prev = u
+            u_prev = np.where(servo, dlt, u) if any_servo else u
             b_e2[j] = e2
             if record:
                 hist['alpha'][:, k], hist['q'][:, k] = alpha, q
                 hist['y_alpha'][:, k], hist['y_q'][:, k] = y0, y1
                 hist['r'][:, k], hist['u_bl'][:, k], hist['u_ad'][:, k] = r, u_bl, u_ad
-                hist['u'][:, k], hist['e_norm'][:, k] = u, np.where(on, e_norm, 0.0)
-                hist['in_deadzone'][:, k] = in_dz & on
+                hist['u'][:, k], hist['e_norm'][:, k] = u, np.where(on, o.e_norm, 0.0)
+                hist['in_deadzone'][:, k] = o.in_deadzone & on
                 hist['projecting'][:, k] = b_proj[j]
+                for name, v in zip(('K_z0', 'K_z1', 'K_r', 'K_i', 'K_u'), k_prev):
+                    hist[name][:, k] = v
+                for name, v in zip(('a21_hat', 'a22_hat', 'b2_hat'), o.estimate):
+                    hist[name][:, k] = v
+                hist['change'][:, k] = o.change
+                hist['dead_zone'][:, k] = np.where(on, o.dead_zone, 0.0)
+                hist['e_dz'][:, k] = o.e_dz
             if (k + 1) % win == 0:
                 w = k // win
-                acc_kz[:, w, 0], acc_kz[:, w, 1] = Kz0, Kz1
-                acc['K_r'][:, w], acc['K_i'][:, w] = Kr, Ki
+                acc_kz[:, w, 0], acc_kz[:, w, 1], acc['K_r'][:, w], acc['K_i'][:, w], \
+                    acc['K_u'][:, w] = laws.gains()
         _chunk_statistics(acc, b_alpha[:nc], b_u[:nc], b_e2[:nc] * on, b_go[:nc], b_proj[:nc],
                           ks, win, nom_i, bl_i, max_alpha, max_u, R)
         # freeze runaway scenarios so that the numbers stay finite
@@ -665,24 +505,19 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         if bad.any():
             frozen |= bad
             t_frozen[bad] = c1 * dt_s
-            for arr in (x0, x1, integ, Kz0, Kz1, Kr, Ki, xi, dlt, u_prev):
+            for arr in (x0, x1, integ, x_ref0, x_ref1, dlt, u_prev):
                 arr[bad] = 0.0
-            REF[:, bad] = 0.0
-            NOM[:, bad] = 0.0
+            laws.zero(bad)
             H[:, bad] = 0.0
-            FLT[:, bad] = 0.0
-            NV[bad] = 0.0
-            NW[bad] = 0.0
             max_alpha[bad] = np.inf
             max_u[bad] = np.inf
-            adapt = adapt & ~bad
         if progress is not None:
             progress(nc)
     err_state.__exit__(None, None, None)
     if n % win:
         w = n_win - 1
-        acc_kz[:, w, 0], acc_kz[:, w, 1] = Kz0, Kz1
-        acc['K_r'][:, w], acc['K_i'][:, w] = Kr, Ki
+        acc_kz[:, w, 0], acc_kz[:, w, 1], acc['K_r'][:, w], acc['K_i'][:, w], \
+            acc['K_u'][:, w] = laws.gains()
     acc['sq_nominal'][~has_nom] = np.nan
     acc['sq_baseline'][~has_bl] = np.nan
     for key in ('sq_nominal', 'sq_baseline'):
@@ -690,7 +525,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     return BatchResult(window_steps=win, dt_s=dt_s, n_steps=n, sq_nominal=acc['sq_nominal'],
                        sq_baseline=acc['sq_baseline'], sq_e=acc['sq_e'],
                        n_adapt=acc['n_adapt'], n_proj=acc['n_proj'], K_z=acc_kz,
-                       K_r=acc['K_r'], K_i=acc['K_i'], max_alpha=max_alpha, max_u=max_u,
+                       K_r=acc['K_r'], K_i=acc['K_i'], K_u=acc['K_u'], max_alpha=max_alpha,
+                       max_u=max_u,
                        t_frozen_s=t_frozen, quarter_max=acc['qmax'],
                        quarter_min=acc['qmin'], u_quarter_max=acc['uqmax'],
                        u_quarter_min=acc['uqmin'], history=hist)

@@ -13,9 +13,9 @@
 # limitations under the License.
 
 """The batched study kernel against one-at-a-time simulation (the nodes' step functions)."""
-from cg_analysis.study_kernel import reference_values, run_batch, schedule_positions
+from cg_analysis.study_kernel import run_batch, schedule_positions
 from cg_plant.plant_settings import PlantSettings
-from cg_plant.reference import reference_value, ReferenceSettings
+from cg_plant.reference import reference_value, reference_values, ReferenceSettings
 from cg_sim.scenario import get_scenario
 from cg_sim.simulator import simulate
 import numpy as np
@@ -54,9 +54,15 @@ MIXED = [
     BASE.replace(law='normalised', plant=dict(NOISE, seed=11),
                  mrac={'gamma_n': 5.0, 'epsilon_n': 0.05, 'adapt_filter_tau_s': 0.02,
                        'noise_floor_k': 2.0, 'epsilon_a': 0.0002}),
+    BASE.replace(law='composite', plant=dict(NOISE, seed=13)),
+    BASE.replace(law='composite', plant={'cg_schedule': 'step', 'cg_t_start_s': 1.0},
+                 mrac={'gamma_n': 5.0, 'epsilon_n': 0.01, 'forget_time_s': 2.0}),
+    BASE.replace(law='paper', mrac={'error_model': 'integral', 'epsilon': 0.0}),
+    BASE.replace(law='normalised_nominal', plant=dict(NOISE, seed=15),
+                 mrac={'error_model': 'integral', 'epsilon_n': 0.01}),
 ]
 FIELDS = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'e_norm', 'in_deadzone',
-          'projecting', 'K_r')
+          'projecting', 'K_r', 'dead_zone')
 SERVO = {'servo_enabled': True}
 BIG = {'amplitude_rad': 0.3, 'period_s': 0.5}  # edges the servo's rate limit cuts
 #: Input delay (whole samples, fractions) and servo (rate limit on and off, position limit), with
@@ -76,6 +82,7 @@ CHAINED = [
     BASE.replace(plant={'u_limit_rad': 0.02}),
     BASE.replace(plant=dict(SERVO, input_delay_s=0.0137, servo_limit_rad=0.03), reference=BIG,
                  law='normalised_nominal', mrac={'gamma_n': 20.0, 'epsilon_n': 0.02}),
+    BASE.replace(plant=dict(SERVO, **NOISE, seed=4, input_delay_s=0.05), law='composite'),
 ]
 
 
@@ -89,30 +96,30 @@ def single_runs():
     return [simulate(sc) for sc in MIXED]
 
 
-def test_batched_equals_one_at_a_time_to_1e_12(mixed_batch, single_runs):
+def test_batched_equals_one_at_a_time_exactly(mixed_batch, single_runs):
     h = mixed_batch.history
     for i, (sc, res) in enumerate(zip(MIXED, single_runs)):
         for name in FIELDS:
-            np.testing.assert_allclose(h[name][i], getattr(res, name), rtol=0, atol=1e-12,
+            np.testing.assert_allclose(h[name][i], getattr(res, name), rtol=0, atol=0,
                                        err_msg=f'scenario {i} ({sc.law}), {name}')
-        np.testing.assert_allclose(h['K_z0'][i], res.K_z[:, 0], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(h['K_z1'][i], res.K_z[:, 1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(h['K_z0'][i], res.K_z[:, 0], rtol=0, atol=0)
+        np.testing.assert_allclose(h['K_z1'][i], res.K_z[:, 1], rtol=0, atol=0)
     # the comparison is not vacuous: the laws adapted, projected and sat in the dead zone
     assert all(np.any(res.K_z != 0) for res in single_runs[:7])
     assert any(res.projecting.any() for res in single_runs)
     assert any(0 < res.in_deadzone.mean() < 1 for res in single_runs)
 
 
-def test_batched_delay_and_servo_equal_one_at_a_time_to_1e_12():
+def test_batched_delay_and_servo_equal_one_at_a_time_exactly():
     res = run_batch(CHAINED, record=True, window_s=0.5, chunk_steps=600)
     h = res.history
     for i, sc in enumerate(CHAINED):
         run = simulate(sc)
         for name in FIELDS:
-            np.testing.assert_allclose(h[name][i], getattr(run, name), rtol=0, atol=1e-12,
+            np.testing.assert_allclose(h[name][i], getattr(run, name), rtol=0, atol=0,
                                        err_msg=f'scenario {i} ({sc.plant}), {name}')
-        np.testing.assert_allclose(h['K_z0'][i], run.K_z[:, 0], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(h['K_z1'][i], run.K_z[:, 1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(h['K_z0'][i], run.K_z[:, 0], rtol=0, atol=0)
+        np.testing.assert_allclose(h['K_z1'][i], run.K_z[:, 1], rtol=0, atol=0)
     # not vacuous: the delay shifted the response, the rate and position limits acted
     plain = run_batch([BASE], record=True, window_s=0.5).history['alpha'][0]
     assert np.max(np.abs(h['alpha'][0] - plain)) > 1e-3
@@ -136,7 +143,7 @@ def test_integral_gain_history_matches_the_law(mixed_batch):
         out = law.step(y, r, sc.plant.dt_s)
         K_i.append(out.K_i)
         plant.step(ctrl.step(y, r, sc.plant.dt_s).u_bl + out.u_ad)
-    np.testing.assert_allclose(mixed_batch.history['K_i'][4], K_i, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(mixed_batch.history['K_i'][4], K_i, rtol=0, atol=0)
     assert np.max(np.abs(K_i)) > 1e-4
 
 
@@ -195,8 +202,10 @@ def test_vectorised_reference_and_schedule_match_the_scalar_ones():
                                   t_start_s=1.1),
                 ReferenceSettings(profile='doublet', period_s=2.0, t_start_s=0.5),
                 ReferenceSettings(profile='step', t_start_s=0.25),
-                ReferenceSettings(profile='sequence', sequence=(1.5, -0.1))):
-        vec = reference_values(ref, k, 1_000_000)
+                ReferenceSettings(profile='sequence', sequence=(1.5, -0.1)),
+                ReferenceSettings(profile='multistep_3211', unit_s=0.7, period_s=9.0),
+                ReferenceSettings(profile='sweep', period_s=13.0, amplitude_rad=0.02)):
+        vec = reference_values(ref, k * 1_000_000)
         assert vec.tolist() == [reference_value(ref, kk * 1_000_000) for kk in k]
     for ps in (PlantSettings(cg_schedule='linear', cg_s_start=0.2, cg_s_end=0.9,
                              cg_t_start_s=3.0, cg_t_end_s=31.0),

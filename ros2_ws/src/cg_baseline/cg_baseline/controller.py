@@ -88,10 +88,14 @@ class BaselineController:
         r = check_scalar('r', r)
         dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
         d = self.design
-        y_ref = float(d.C[0] @ self.x_ref)
-        u = float(-(d.K[0] @ x) + d.F * r - self.k_i * self.integral)
+        # elementwise, as the batched study kernel does (the same bits; see cg_mrac.elementwise)
+        x0, x1 = float(x[0]), float(x[1])
+        r0, r1 = float(self.x_ref[0]), float(self.x_ref[1])
+        y_ref = float(d.C[0, 0] * r0 + d.C[0, 1] * r1)
+        u = float(-(d.K[0, 0] * x0 + d.K[0, 1] * x1) + d.F * r - self.k_i * self.integral)
         out = BaselineOutput(u_bl=u, y_ref=y_ref, integral=self.integral)
         Ad, Bd = self._ref_model(dt_s)
-        self.integral += dt_s * (float(x[0]) - y_ref)
-        self.x_ref = Ad @ self.x_ref + Bd * r
+        self.integral += dt_s * (x0 - y_ref)
+        self.x_ref = np.array([Ad[0, 0] * r0 + Ad[0, 1] * r1 + Bd[0] * r,
+                               Ad[1, 0] * r0 + Ad[1, 1] * r1 + Bd[1] * r])
         return out

@@ -87,18 +87,27 @@ def range_text(lo: float | None = None, hi: float | None = None, *, lo_open: boo
 def check_scalar(name: str, value: Any, *, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False, hi_open: bool = False) -> float:
     """Return ``value`` as a finite float inside [lo, hi] (open ends if asked); raise otherwise."""
-    span = range_text(lo, hi, lo_open=lo_open, hi_open=hi_open)
-    where = f' (allowed: {span})' if span else ''
-    both = where if lo is not None and hi is not None else ''
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f'{name} must be a real number; found {value!r}{where}')
+        raise ParameterError(f'{name} must be a real number; found {value!r}'
+                             f'{_allowed(lo, hi, lo_open, hi_open)}')
     v = float(value)
     if not math.isfinite(v):
-        raise ParameterError(f'{name} must be finite; found {v}{where}')
+        raise ParameterError(f'{name} must be finite; found {v}'
+                             f'{_allowed(lo, hi, lo_open, hi_open)}')
     if lo is not None and (v < lo or (lo_open and v == lo)):
         op = '>' if lo_open else '>='
-        raise ParameterError(f'{name} must be {op} {lo}; found {v}{both}')
+        raise ParameterError(f'{name} must be {op} {lo}; found {v}'
+                             f'{_allowed(lo, hi, lo_open, hi_open, both=True)}')
     if hi is not None and (v > hi or (hi_open and v == hi)):
         op = '<' if hi_open else '<='
-        raise ParameterError(f'{name} must be {op} {hi}; found {v}{both}')
+        raise ParameterError(f'{name} must be {op} {hi}; found {v}'
+                             f'{_allowed(lo, hi, lo_open, hi_open, both=True)}')
     return v
+
+
+def _allowed(lo, hi, lo_open: bool, hi_open: bool, both: bool = False) -> str:
+    """`` (allowed: <range>)`` for an error message (only with both ends when ``both``)."""
+    if both and (lo is None or hi is None):
+        return ''
+    span = range_text(lo, hi, lo_open=lo_open, hi_open=hi_open)
+    return f' (allowed: {span})' if span else ''

@@ -39,33 +39,36 @@ original paper law (m = 1, masks of ones).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 
+from typing import Any
+
+from cg_common.errors import ParameterError
 from cg_common.settings import setting, validate_settings, with_changes
 from cg_common.validation import as_finite_array, check_scalar
-from cg_mrac.design import design_mrac, MracDesign, nominal_loop, NominalLoop
-from cg_mrac.projection import euler_step
+from cg_mrac.design import design_mrac, MracDesign
+from cg_mrac.elementwise import SCALAR
+from cg_mrac.law_core import LawCore
 from cg_mrac.settings import MracSettings
-from cg_plant.plant import zoh
 import numpy as np
 
-__all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'IntegralMrac', 'MracNodeSettings',
-           'MracOutput', 'MracState', 'NormalisedAlphaOnlyMrac', 'NormalisedIntegralMrac',
-           'NormalisedMrac', 'NormalisedNominalMrac', 'PaperMrac', 'law_settings', 'make_law']
+__all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'CompositeMrac', 'IntegralMrac',
+           'MracNodeSettings', 'MracOutput', 'MracState', 'NormalisedAlphaOnlyMrac',
+           'NormalisedIntegralMrac', 'NormalisedMrac', 'NormalisedNominalMrac', 'PaperMrac',
+           'law_settings', 'make_law']
 
 
 @dataclass(frozen=True)
 class MracState:
     """
-    The law's whole state: gains, the reference-model state z_m and the integral x_i.
+    The law's gains and reference-model state, one scenario (a view of ``LawCore``'s state).
 
-    K_z (2,), K_r, K_i are the adaptive gains; x_i = int (alpha - r) dt (rad s, integral laws);
-    filt (5,) the low-passed [e, z, r] the adaptation uses (adapt_filter_tau_s > 0);
-    nominal (6,) the state of the nominal-loop reference model (``cg_mrac.design.NominalLoop``;
-    laws with ``nominal_reference``), z_m = G nominal; noise_var the running mean of
-    |e - e_filtered|^2 (rad^2, noise_floor_k > 0) and noise_weight the same mean of 1, so that
-    noise_var / noise_weight is unbiased from the first sample on (no start from zero).
+    K_z (2,), K_r, K_i, K_u are the adaptive gains (K_u: the composite law's gain on u_bl);
+    z_m (2,) the reference model's z; x_i = int (alpha - r) dt (rad s, integral laws); e_I =
+    int e_alpha dt (rad s, error_model integral); estimate (3,) the composite law's (a21, a22,
+    b2) (zeros for the others). Setting ``law.state`` to a new MracState sets these and keeps
+    everything else (filters, nominal loop, estimator memory).
     """
 
     K_z: np.ndarray
@@ -73,16 +76,14 @@ class MracState:
     z_m: np.ndarray
     K_i: float = 0.0
     x_i: float = 0.0
-    filt: np.ndarray | None = None
-    nominal: np.ndarray | None = None
-    noise_var: float = 0.0
-    noise_weight: float = 0.0
+    e_I: float = 0.0
+    K_u: float = 0.0
+    estimate: tuple = (0.0, 0.0, 0.0)
 
     @classmethod
     def zero(cls) -> 'MracState':
-        """All gains, the reference model, the integral and the filter at zero."""
-        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2), filt=np.zeros(5),
-                   nominal=np.zeros(6))
+        """All gains, the reference model and the integrals at zero."""
+        return cls(K_z=np.zeros(2), K_r=0.0, z_m=np.zeros(2))
 
 
 @dataclass(frozen=True)
@@ -90,17 +91,18 @@ class MracOutput:
     """
     One MRAC sample. u_ad (rad) and the gains are the ones applied at this step.
 
-    e = z - z_m (rad, rad/s); in_deadzone: the dead-zone test held (|e| <= epsilon, or
-    |e| / m <= epsilon_n for the normalised laws; on the filtered signals when
-    adapt_filter_tau_s > 0); projecting: a projection bound acted;
-    K_i: integral feedback gain (0 for laws without it); m: normalising signal (1 if none).
+    e = z - z_m (rad, rad/s); e_norm = |e|; e_dz: the error norm the dead zone compares (|e|,
+    or sqrt(e-bar^T P-bar e-bar) with error_model integral; of the low-passed error when
+    adapt_filter_tau_s > 0); in_deadzone: e_dz <= dead_zone; projecting: a projection bound
+    acted; K_i: integral feedback gain, K_u: the composite law's gain on u_bl (0 for laws
+    without them); m: normalising signal (1 if none).
 
     The same for every law (what /mrac/output carries): gain_z, gain_r are the adaptation gains
     of this step's K_z and K_r updates (gamma_z, gamma_r; gamma_n for the normalised laws, whose
     rates are further divided by m^2; gain_r = 0 for laws without K_r). dead_zone is the level
-    the dead-zone test compares |e| with at this step (rad, rad/s, the units of e_norm): epsilon,
-    or epsilon_n m for the normalised laws (m of this step), so in_deadzone is |e| <= dead_zone
-    (to the rounding of |e| / m <= epsilon_n; |e| of the filtered e when adapt_filter_tau_s > 0).
+    the dead-zone test compares e_dz with at this step: epsilon, or epsilon_n m + floor for the
+    normalised laws. estimate: the composite law's (a21, a22, b2) (1/s^2, 1/s, 1/s^2, delta
+    form; zeros for the other laws) and change: its estimator is relearning after a change.
     """
 
     u_ad: float
@@ -116,6 +118,10 @@ class MracOutput:
     gain_z: float = 0.0
     gain_r: float = 0.0
     dead_zone: float = 0.0
+    e_dz: float = 0.0
+    K_u: float = 0.0
+    estimate: tuple = (0.0, 0.0, 0.0)
+    change: bool = False
 
 
 class AdaptiveLaw:
@@ -125,9 +131,12 @@ class AdaptiveLaw:
     A subclass chooses its structure with class attributes: ``kz_mask`` (which entries of K_z
     adapt), ``uses_kr`` (reference feedforward), ``uses_ki`` (integral feedback) and
     ``normalised`` (divide by m^2, dead zone on |e| / m), ``uses_input`` (z2 includes the
-    force term b1 u of the previous sample's elevator, so z2 is the plant's alpha_dot) and
-    ``nominal_reference`` (the reference model is the nominal closed loop, not A_m); ``tuning``
-    holds its own defaults (``law_settings``).
+    force term b1 u of the previous sample's elevator, so z2 is the plant's alpha_dot),
+    ``nominal_reference`` (the reference model is the nominal closed loop, not A_m) and
+    ``composite`` (the gains also follow the gains placed from an online estimate of the
+    moment row, and the feedforward regressor is u_bl); ``tuning`` holds its own defaults
+    (``law_settings``). The maths of one sample is ``cg_mrac.law_core.LawCore``, the same code
+    the batched study kernel runs.
 
     Parameters
     ----------
@@ -144,42 +153,51 @@ class AdaptiveLaw:
     normalised = False
     uses_input = False
     nominal_reference = False
+    composite = False
     #: The law's own tuning: MracSettings fields whose value differs from the shared default.
-    tuning: dict[str, float] = {}
+    tuning: dict[str, Any] = {}
 
     def __init__(self, settings: MracSettings | None = None,
                  design: MracDesign | None = None) -> None:
-        self.settings = settings if settings is not None else MracSettings(**self.tuning)
+        settings = settings if settings is not None else MracSettings(**self.tuning)
         self.design = design if design is not None else design_mrac()
-        self._disc: dict[float, tuple[np.ndarray, np.ndarray]] = {}
-        self._loops: dict[float, NominalLoop] = {}
-        self._filt: dict[tuple[float, float], float] = {}
-        self._noise: dict[tuple[float, float, float], tuple[float, float]] = {}
-        self._mask = np.array(self.kz_mask, dtype=float)
-        self.state = MracState.zero()
+        try:
+            self.core = LawCore(type(self), [settings], self.design, SCALAR)
+        except ValueError as err:
+            raise ParameterError(str(err)) from None
+
+    @property
+    def settings(self) -> MracSettings:
+        """Return the active settings."""
+        return self.core.settings[0]
 
     def reset(self) -> None:
-        """Zero the gains, the reference-model state and the integral."""
-        self.state = MracState.zero()
+        """Zero the gains, the reference-model state, the integrals and the estimator."""
+        self.core.reset()
 
     @property
     def gain_names(self) -> tuple[str, ...]:
-        """Return the names of this law's adaptive gains: K_z, then K_r or K_i (or neither)."""
-        return ('K_z',) + (('K_r',) if self.uses_kr else ()) + (('K_i',) if self.uses_ki else ())
+        """Return the names of this law's adaptive gains: K_z, then K_r, K_i or K_u."""
+        return ('K_z',) + (('K_r',) if self.uses_kr else ()) + (
+            ('K_i',) if self.uses_ki else ()) + (('K_u', 'estimate') if self.composite else ())
 
     def reset_gains(self) -> tuple[str, ...]:
         """
-        Zero the gains, keeping the reference model (and the integral) running.
+        Zero the gains (and the composite law's estimate), keeping the reference model running.
 
-        Returns ``gain_names``: the gains that were zeroed (the others are zero by structure).
+        Returns ``gain_names``: what was zeroed (the other gains are zero by structure).
         """
-        self.state = replace(self.state, K_z=np.zeros(2), K_r=0.0, K_i=0.0)
+        self.core.reset_gains()
         return self.gain_names
 
     def update_settings(self, **changes) -> MracSettings:
         """Validate and apply new settings from the next step on; raises on a bad value."""
-        self.settings = with_changes(self.settings, **changes)
-        return self.settings
+        new = with_changes(self.settings, **changes)
+        try:
+            self.core.set_settings([new])
+        except ValueError as err:
+            raise ParameterError(str(err)) from None
+        return new
 
     def gains(self) -> tuple[float, float, float, float]:
         """(gamma for K_z, gamma for K_r, gamma for K_i, dead zone) of this law's settings."""
@@ -188,132 +206,50 @@ class AdaptiveLaw:
             return cfg.gamma_n, cfg.gamma_n, cfg.gamma_n, cfg.epsilon_n
         return cfg.gamma_z, cfg.gamma_r, cfg.gamma_i, cfg.epsilon
 
-    def _ref_model(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-        if dt_s not in self._disc:
-            Ad, Bd = zoh(self.design.A_m, self.design.B_m, dt_s)
-            self._disc[dt_s] = (Ad, Bd[:, 0])
-        return self._disc[dt_s]
+    @property
+    def state(self) -> MracState:
+        """Return the gains and the reference model now (a copy)."""
+        c = self.core
+        est = tuple(float(v) for v in c.estimator.theta) if c.estimator is not None else (
+            0.0, 0.0, 0.0)
+        return MracState(K_z=np.array([c.K_z0, c.K_z1]), K_r=float(c.K_r),
+                         z_m=np.array([c.z_m0, c.z_m1]), K_i=float(c.K_i), x_i=float(c.x_i),
+                         e_I=float(c.e_I), K_u=float(c.K_u), estimate=est)
 
-    def _nominal_loop(self, dt_s: float) -> NominalLoop:
-        if dt_s not in self._loops:
-            self._loops[dt_s] = nominal_loop(dt_s)
-        return self._loops[dt_s]
-
-    def _noise_pole(self, dt_s: float) -> tuple[float, float]:
-        """(exp(-dt / noise_window_s), (1 - a) / (1 + a) of the filter pole a), cached."""
-        cfg = self.settings
-        key = (dt_s, cfg.noise_window_s, cfg.adapt_filter_tau_s)
-        if key not in self._noise:
-            a = self._filter_pole(dt_s)
-            self._noise[key] = (math.exp(-dt_s / cfg.noise_window_s), (1.0 - a) / (1.0 + a))
-        return self._noise[key]
-
-    def _filter_pole(self, dt_s: float) -> float:
-        """exp(-dt / tau) of the adaptation signal filter (cached per dt and tau)."""
-        key = (dt_s, self.settings.adapt_filter_tau_s)
-        if key not in self._filt:
-            self._filt[key] = math.exp(-dt_s / key[1])
-        return self._filt[key]
-
-    def _control(self, z: np.ndarray, r: float) -> float:
-        st = self.state
-        if self.uses_ki:
-            return float(-(st.K_z @ z) - st.K_i * st.x_i)
-        return float(-(st.K_z @ z) + st.K_r * r)
-
-    def _leak(self, gamma: float, s_e: float, m: float) -> float:
-        """Leakage factor of the modification: rate -= factor * K."""
-        cfg = self.settings
-        if cfg.modification == 'sigma':
-            return gamma * cfg.sigma
-        if cfg.modification == 'e':
-            return gamma * cfg.sigma * abs(s_e) / m
-        return 0.0
+    @state.setter
+    def state(self, st: MracState) -> None:
+        c = self.core
+        c.K_z0, c.K_z1 = float(st.K_z[0]), float(st.K_z[1])
+        c.K_r, c.K_i, c.K_u = float(st.K_r), float(st.K_i), float(st.K_u)
+        c.z_m0, c.z_m1 = float(st.z_m[0]), float(st.z_m[1])
+        c.x_i, c.e_I = float(st.x_i), float(st.e_I)
 
     def step(self, measurement, r: float, dt_s: float, u_prev: float = 0.0) -> MracOutput:
         """
         Compute u_ad for the sensed [alpha, q] and reference ``r`` (rad); adapt by ``dt_s``.
 
-        ``u_prev`` (rad) is the elevator applied over the previous sample (/plant/applied u;
-        0 at the first sample). Only the input-aware laws (``uses_input``) read it.
+        ``u_prev`` (rad) is the elevator applied over the previous sample (/plant/applied u, or
+        the surface deflection behind a servo; 0 at the first sample). Only the input-aware laws
+        (``uses_input``) read it.
         """
-        x = as_finite_array('measurement', measurement, (2,))
+        try:
+            y0, y1 = (float(v) for v in measurement)
+            ok = math.isfinite(y0) and math.isfinite(y1)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:  # the full check, for its error message
+            y0, y1 = (float(v) for v in as_finite_array('measurement', measurement, (2,)))
         r = check_scalar('r', r)
         dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
-        st, cfg, d = self.state, self.settings, self.design
-        g_z, g_r, g_i, eps = self.gains()
-        z = d.T @ x
-        if self.uses_input:
-            # z2 = a11 alpha + a12 q + b1 u = alpha_dot of the plant, not of the design model
-            z = np.array([z[0], z[1] + d.b_force * check_scalar('u_prev', u_prev)])
-        z_m = st.z_m  # with nominal_reference: G nominal, kept by the previous step
-        e = z - z_m
-        e_norm = float(np.sqrt(e @ e))
-        u_ad = self._control(z, r)
-        e_a, z_a, r_a, e_a_norm, filt = e, z, r, e_norm, st.filt
-        if cfg.adapt_filter_tau_s > 0.0:
-            # the adaptation sees e, z and r low-passed alike (sensor noise averaged out)
-            a = self._filter_pole(dt_s)
-            prev = st.filt if st.filt is not None else np.zeros(5)
-            filt = a * prev + (1.0 - a) * np.array([e[0], e[1], z[0], z[1], r])
-            e_a, z_a, r_a = filt[0:2], filt[2:4], float(filt[4])
-            e_a_norm = float(np.sqrt(e_a @ e_a))
-        floor, noise_var, noise_weight = cfg.epsilon_a, st.noise_var, st.noise_weight
-        if cfg.noise_floor_k > 0.0 and cfg.adapt_filter_tau_s > 0.0:
-            # what the filter removed is the noise (and the fast part of the transients): its
-            # running mean square, scaled to what passes the filter, sets the floor
-            b, gain = self._noise_pole(dt_s)
-            dev = e - e_a
-            noise_var = b * st.noise_var + (1.0 - b) * float(dev @ dev)
-            noise_weight = b * st.noise_weight + (1.0 - b)
-            floor = floor + cfg.noise_floor_k * math.sqrt(noise_var / noise_weight * gain)
-        if self.normalised:
-            m2 = cfg.m0 * cfg.m0 + float(z_a @ z_a) + r_a * r_a
-            m = math.sqrt(m2)
-            in_dz = e_a_norm / m <= eps + floor / m
-        else:
-            m2 = m = 1.0
-            in_dz = e_a_norm <= eps
-        K_z, K_r, K_i, projecting = st.K_z, st.K_r, st.K_i, False
-        if cfg.adaptation_enabled and not in_dz:
-            s_e = float(e_a @ d.PB) * d.sgn_lambda
-            kz_dot = g_z * s_e * (z_a * self._mask) / m2
-            if cfg.modification != 'none':
-                kz_dot = kz_dot - self._leak(g_z, s_e, m) * st.K_z
-            K_z, projecting = euler_step(st.K_z, kz_dot, dt_s, cfg.kz_max, cfg.eps_p)
-            if self.uses_kr:
-                kr_dot = -g_r * s_e * r_a / m2
-                if cfg.modification != 'none':
-                    kr_dot = kr_dot - self._leak(g_r, s_e, m) * st.K_r
-                K_r_v, p_r = euler_step(np.array([st.K_r]), np.array([kr_dot]), dt_s, cfg.kr_max,
-                                        cfg.eps_p)
-                K_r = float(K_r_v[0])
-                projecting = projecting or p_r
-            if self.uses_ki:
-                ki_dot = g_i * s_e * st.x_i / m2
-                if cfg.modification != 'none':
-                    ki_dot = ki_dot - self._leak(g_i, s_e, m) * st.K_i
-                K_i_v, p_i = euler_step(np.array([st.K_i]), np.array([ki_dot]), dt_s, cfg.ki_max,
-                                        cfg.eps_p)
-                K_i = float(K_i_v[0])
-                projecting = projecting or p_i
-        out = MracOutput(u_ad=u_ad, e=e, e_norm=e_norm, K_z=st.K_z, K_r=st.K_r, z_m=z_m,
-                         in_deadzone=in_dz, projecting=projecting, K_i=st.K_i, m=m, gain_z=g_z,
-                         gain_r=g_r if self.uses_kr else 0.0,
-                         dead_zone=eps * m + floor if self.normalised else eps)
-        x_i = st.x_i + dt_s * (float(x[0]) - r) if self.uses_ki else 0.0
-        if self.nominal_reference:
-            loop = self._nominal_loop(dt_s)
-            nominal = st.nominal if st.nominal is not None else np.zeros(6)
-            nominal = loop.M @ nominal + loop.b * r
-            z_next = loop.G @ nominal
-        else:
-            Ad, Bd = self._ref_model(dt_s)
-            nominal, z_next = st.nominal, Ad @ st.z_m + Bd * r
-        self.state = MracState(K_z=K_z, K_r=K_r, z_m=z_next, K_i=K_i, x_i=x_i, filt=filt,
-                               nominal=nominal, noise_var=noise_var,
-                               noise_weight=noise_weight)
-        return out
+        u_prev = check_scalar('u_prev', u_prev) if self.uses_input else 0.0
+        o = self.core.step(y0, y1, r, u_prev, dt_s)
+        return MracOutput(u_ad=float(o.u_ad), e=np.array([o.e0, o.e1]), e_norm=float(o.e_norm),
+                          K_z=np.array([o.K_z0, o.K_z1]), K_r=float(o.K_r),
+                          z_m=np.array([o.z_m0, o.z_m1]), in_deadzone=bool(o.in_deadzone),
+                          projecting=bool(o.projecting), K_i=float(o.K_i), m=float(o.m),
+                          gain_z=float(o.gain_z), gain_r=float(o.gain_r),
+                          dead_zone=float(o.dead_zone), e_dz=float(o.e_dz), K_u=float(o.K_u),
+                          estimate=tuple(float(v) for v in o.estimate), change=bool(o.change))
 
 
 class PaperMrac(AdaptiveLaw):
@@ -378,10 +314,33 @@ class NormalisedNominalMrac(NormalisedMrac):
               'noise_floor_k': 5.0, 'modification': 'e', 'sigma': 0.5}
 
 
+class CompositeMrac(NormalisedMrac):
+    """
+    Composite (direct + indirect) MRAC on the integrator-aware error (docs/adaptive-laws.md).
+
+    u_ad = -K_z z + K_u u_bl, z the paper's z, u_bl the baseline's command (the law computes it
+    from the nominal loop and e_I). An instrumental-variable estimate of the moment row
+    (``cg_mrac.estimator``) gives the gains that place the loop's poles where the nominal loop
+    has them (``cg_mrac.design.Placement``); the gains follow them at ``gamma_c`` and, outside
+    the dead zone, also take the normalised gradient of s = e-bar^T P-bar B-bar (the Lyapunov
+    design of the loop with the baseline integral, error_model integral). Reference model: the
+    nominal closed loop; the dead zone's noise floor comes from the estimator's noise estimate
+    (zero without noise).
+    """
+
+    name = 'composite'
+    uses_kr = False
+    uses_input = True
+    nominal_reference = True
+    composite = True
+    tuning = {'error_model': 'integral', 'gamma_n': 0.2, 'epsilon_n': 0.05,
+              'adapt_filter_tau_s': 0.03, 'noise_floor_k': 5.0, 'gamma_c': 1.0}
+
+
 #: Law name (the MRAC node's ``law`` parameter) -> class.
 LAWS: dict[str, type[AdaptiveLaw]] = {cls.name: cls for cls in (
     PaperMrac, AlphaOnlyMrac, IntegralMrac, NormalisedMrac, NormalisedAlphaOnlyMrac,
-    NormalisedIntegralMrac, NormalisedNominalMrac)}
+    NormalisedIntegralMrac, NormalisedNominalMrac, CompositeMrac)}
 
 
 @dataclass(frozen=True)

@@ -19,10 +19,13 @@ from dataclasses import dataclass
 
 from cg_common.settings import setting, validate_settings
 
-__all__ = ['MODIFICATIONS', 'MracSettings']
+__all__ = ['ERROR_MODELS', 'MODIFICATIONS', 'MracSettings']
 
 #: Robust modification of the update law: none, sigma (leakage) or e (error-scaled leakage).
 MODIFICATIONS = ('none', 'sigma', 'e')
+#: Error the laws adapt on: the paper's e = z - z_m (P from the 2-state A_m), or e-bar with the
+#: baseline integral's error e_I (P-bar from the 3-state loop; cg_mrac.design.error_model).
+ERROR_MODELS = ('paper', 'integral')
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,37 @@ class MracSettings:
                                         'the update use e, z and r low-passed (first order, '
                                         'this time constant); 0: unfiltered', unit='s', lo=0.0,
                                         hi=10.0)
+    error_model: str = setting('paper', 'Error the law adapts on: paper (e = z - z_m, P of '
+                               'the 2-state reference model) or integral (e-bar = [e, e_I] '
+                               'with the baseline integral, P-bar of the 3-state loop: the '
+                               'Lyapunov design of the loop that flies)', choices=ERROR_MODELS)
+    gamma_c: float = setting(1.0, 'Composite law: rate at which the gains follow the gains '
+                             'placed from the estimate (pull time constant 1/gamma_c)',
+                             unit='1/s', lo=0.0, hi=1.0e3)
+    ku_max: float = setting(1.0, 'Projection bound on |K_u| (composite law: the gain on u_bl)',
+                            lo=0.0, lo_open=True, hi=100.0)
+    svf_bandwidth_rad_s: float = setting(10.0, 'Composite law: bandwidth of the state-variable '
+                                         'filter of the estimator', unit='rad/s', lo=0.01,
+                                         hi=1000.0)
+    forget_time_s: float = setting(60.0, 'Composite law: memory of the estimator (exponential '
+                                   'forgetting time constant)', unit='s', lo=0.01, hi=1.0e6)
+    change_time_s: float = setting(1.0, 'Composite law: memory of the estimator while a change '
+                                   'of the aircraft is detected', unit='s', lo=0.01, hi=1.0e6)
+    change_window_s: float = setting(3.0, 'Composite law: window of the change test (mean and '
+                                     'mean square of the a-priori residual)', unit='s',
+                                     lo=0.01, hi=1.0e4)
+    change_threshold: float = setting(0.15, 'Composite law: a change is detected while '
+                                      'mean(residual)^2 > this * mean(residual^2) + '
+                                      '(model_tolerance * signal)^2', lo=0.0, hi=1.0)
+    model_tolerance: float = setting(0.02, 'Composite law: residual the change test tolerates, '
+                                     'relative to the filtered signal (model error that is no '
+                                     'change)', lo=0.0, hi=10.0)
+    prior_weight: float = setting(30.0, 'Composite law: weight of the nominal (forward-c.g.) '
+                                  'moment row as prior, times the regression noise variance '
+                                  '(0: none)', lo=0.0, hi=1.0e9)
+    estimate_margin: float = setting(0.5, 'Composite law: the estimate is kept within the '
+                                     'forward-aft envelope of (a21, a22, b2) widened by this '
+                                     'fraction of its span on each side', lo=0.0, hi=100.0)
 
     def __post_init__(self) -> None:
         validate_settings(self)

@@ -13,12 +13,15 @@
 # limitations under the License.
 
 """The law variants: structure, normalisation, integral feedback, modifications, bounds, errors."""
+from dataclasses import fields
+
 from cg_baseline.controller import BaselineController
 from cg_baseline.design import design_baseline
 from cg_common.errors import ParameterError
+from cg_common.settings import with_changes
 from cg_mrac.design import design_mrac
-from cg_mrac.laws import (AlphaOnlyMrac, IntegralMrac, LAWS, make_law, NormalisedAlphaOnlyMrac,
-                          NormalisedMrac, PaperMrac)
+from cg_mrac.laws import (AlphaOnlyMrac, IntegralMrac, law_settings, LAWS, make_law,
+                          NormalisedAlphaOnlyMrac, NormalisedMrac, PaperMrac)
 from cg_mrac.projection import euler_step
 from cg_mrac.settings import MracSettings
 from cg_plant.admire import A_AFT, B_AFT
@@ -51,7 +54,8 @@ def _original_paper_step(state, cfg, x, r, dt):
 _REF_ZOH = zoh(DESIGN.A_m, DESIGN.B_m, 0.001)
 
 
-def test_paper_law_is_bit_for_bit_the_original():
+def test_paper_law_is_the_original_to_rounding():
+    """The paper law against its first committed arithmetic (matrix products, so BLAS rounding)."""
     cfg = MracSettings(gamma_z=300.0, gamma_r=200.0, epsilon=0.004, kz_max=0.3, kr_max=0.1)
     law = PaperMrac(cfg, DESIGN)
     rng = np.random.default_rng(1)
@@ -61,19 +65,20 @@ def test_paper_law_is_bit_for_bit_the_original():
         r = 0.05 if (k // 500) % 2 == 0 else -0.05
         out = law.step(x, r, 0.001)
         ref, u_ref = _original_paper_step(ref, cfg, x, r, 0.001)
-        assert out.u_ad == u_ref
-        assert np.array_equal(law.state.K_z, ref[0]) and law.state.K_r == ref[1]
-        assert np.array_equal(law.state.z_m, ref[2])
+        assert out.u_ad == pytest.approx(u_ref, rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(law.state.K_z, ref[0], rtol=1e-12, atol=1e-15)
+        assert law.state.K_r == pytest.approx(ref[1], rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(law.state.z_m, ref[2], rtol=1e-12, atol=1e-15)
     assert np.linalg.norm(law.state.K_z) > 0.01  # it did adapt
 
 
 def test_registry_names_classes_and_structures():
     assert set(LAWS) == {'paper', 'alpha_only', 'integral', 'normalised', 'normalised_alpha',
-                         'normalised_integral', 'normalised_nominal'}
+                         'normalised_integral', 'normalised_nominal', 'composite'}
     for name, cls in LAWS.items():
         law = make_law(name)
         assert isinstance(law, cls) and law.name == name
-        assert cls.normalised == name.startswith('normalised')
+        assert cls.normalised == (name.startswith('normalised') or name == 'composite')
 
 
 def _drive(law, n=4000, amp=0.05, seed=0, dt=0.001):
@@ -142,8 +147,9 @@ def test_normalised_laws_are_scale_invariant(scale, law_name):
 
 @pytest.mark.parametrize('name', sorted(LAWS))
 def test_no_adaptation_inside_any_dead_zone(name):
-    law = make_law(name, MracSettings(epsilon=10.0, epsilon_n=10.0, modification='sigma',
-                                      sigma=1.0), DESIGN)
+    # the composite law's gains follow its estimate everywhere: gamma_c 0 leaves the dead zone
+    law = make_law(name, law_settings(name, epsilon=10.0, epsilon_n=10.0, modification='sigma',
+                                      sigma=1.0, gamma_c=0.0), DESIGN)
     for out, _, _ in _drive(law, n=500):
         assert out.in_deadzone
     st_ = law.state
@@ -226,13 +232,15 @@ def test_projection_bounds_never_exceeded(name, gamma, bound, mod, seed):
     cfg = MracSettings(gamma_z=gamma, gamma_r=gamma, gamma_i=gamma, gamma_n=gamma / 100,
                        epsilon=0.0, epsilon_n=0.0, kz_max=bound, kr_max=bound, ki_max=bound,
                        modification=mod, sigma=0.1)
-    law = make_law(name, cfg, DESIGN)
+    law = make_law(name, with_changes(law_settings(name), **{
+        f.name: getattr(cfg, f.name) for f in fields(cfg) if f.name != 'error_model'}), DESIGN)
     rng = np.random.default_rng(seed)
     for _ in range(200):
         law.step(rng.normal(0, 0.3, 2), float(rng.normal(0, 0.3)), 0.01)
         s = law.state
         assert np.linalg.norm(s.K_z) <= bound * (1 + 1e-12)
         assert abs(s.K_r) <= bound * (1 + 1e-12) and abs(s.K_i) <= bound * (1 + 1e-12)
+        assert abs(s.K_u) <= law.settings.ku_max * (1 + 1e-12)
 
 
 @pytest.mark.parametrize('change, match', [
@@ -252,7 +260,8 @@ def test_bad_variant_settings_are_rejected(change, match):
     assert law.settings is before
 
 
-@pytest.mark.parametrize('name,tau', [(n, 0.0) for n in sorted(LAWS)] + [('normalised', 0.02)])
+@pytest.mark.parametrize('name,tau', [(n, 0.0) for n in sorted(LAWS) if not LAWS[n].composite]
+                         + [('normalised', 0.02)])
 def test_the_output_carries_the_gains_and_dead_zone_the_law_applies(name, tau):
     """gain_z, gain_r, dead_zone: the law's own gains, and the level its dead-zone test uses."""
     cfg = MracSettings(gamma_z=300.0, gamma_r=200.0, gamma_i=400.0, epsilon=0.05, gamma_n=5.0,

@@ -68,10 +68,18 @@ def saturate(u: float, limit: float | None) -> float:
 
 @dataclass(frozen=True)
 class PlantStep:
-    """What one plant step applied: input after the limit (rad) and the c.g. position used."""
+    """
+    What one plant step applied: input after the limit (rad) and the c.g. position used.
+
+    ``elevator`` (rad) is what an elevator position sensor reads at the end of the step: the
+    servo's deflection when a servo is modelled, else the command applied (an input delay without
+    a servo is then not seen by the controllers: it stays unmodelled). The input-aware laws take
+    it as the elevator of the previous sample.
+    """
 
     u_applied: float
     s: float
+    elevator: float = 0.0
 
 
 class PitchPlant:
@@ -204,7 +212,11 @@ class PitchPlant:
             self.x = np.array([float(x0), float(x1)])
             self.deflection = float(d)
         else:
+            # elementwise, as the batched study kernel does (the same bits: cg_mrac.elementwise)
             Ad, Bd = self._matrices(s)
-            self.x = Ad @ self.x + Bd * u
+            x0, x1 = float(self.x[0]), float(self.x[1])
+            self.x = np.array([Ad[0, 0] * x0 + Ad[0, 1] * x1 + Bd[0] * u,
+                               Ad[1, 0] * x0 + Ad[1, 1] * x1 + Bd[1] * u])
         self.k += 1
-        return PlantStep(u_applied=u, s=s)
+        elevator = self.deflection if self.servo_bandwidth_rad_s is not None else u
+        return PlantStep(u_applied=u, s=s, elevator=elevator)

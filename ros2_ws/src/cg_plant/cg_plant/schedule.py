@@ -15,7 +15,9 @@
 """
 c.g. schedules s(t): constant, linear drift (fuel burn) and step (store release).
 
-Time is in seconds; s is the normalised c.g. position (0 forward, 1 aft).
+Time is in seconds; s is the normalised c.g. position (0 forward, 1 aft). ``positions`` is each
+schedule's one implementation, on an array of times (the batched study kernel); ``position`` is
+its single-sample form (the plant).
 """
 from __future__ import annotations
 
@@ -24,20 +26,32 @@ from typing import Any, Mapping, Protocol
 
 from cg_common.errors import ParameterError
 from cg_common.validation import check_scalar
+import numpy as np
 
 __all__ = ['CG_SCHEDULE_KINDS', 'CgSchedule', 'ConstantCg', 'LinearDriftCg', 'StepCg',
            'make_schedule']
 
 
 class CgSchedule(Protocol):
-    """Anything with ``position(t_s) -> s``."""
+    """Anything with ``position(t_s) -> s`` and ``positions(t_s array) -> s array``."""
 
     def position(self, t_s: float) -> float:
         """Return the c.g. position s in [0, 1] at time ``t_s``."""
 
+    def positions(self, t_s: np.ndarray) -> np.ndarray:
+        """Return the c.g. positions at the times ``t_s`` (s)."""
+
+
+class _Vectorised:
+    """``position`` from ``positions``: one implementation per schedule."""
+
+    def position(self, t_s: float) -> float:
+        """Return the c.g. position s in [0, 1] at time ``t_s``."""
+        return float(self.positions(np.array([float(t_s)]))[0])
+
 
 @dataclass(frozen=True)
-class ConstantCg:
+class ConstantCg(_Vectorised):
     """The c.g. stays at ``s``."""
 
     s: float = 0.0
@@ -45,12 +59,13 @@ class ConstantCg:
     def __post_init__(self) -> None:
         check_scalar('s', self.s, lo=0.0, hi=1.0)
 
-    def position(self, t_s: float) -> float:
-        return float(self.s)
+    def positions(self, t_s: np.ndarray) -> np.ndarray:
+        """Return ``s`` at every time."""
+        return np.full(np.shape(t_s), float(self.s))
 
 
 @dataclass(frozen=True)
-class LinearDriftCg:
+class LinearDriftCg(_Vectorised):
     """s moves linearly from ``s_start`` to ``s_end`` over [t_start_s, t_end_s] (fuel burn)."""
 
     s_start: float = 0.0
@@ -64,17 +79,17 @@ class LinearDriftCg:
         check_scalar('t_start_s', self.t_start_s, lo=0.0)
         check_scalar('t_end_s', self.t_end_s, lo=self.t_start_s, lo_open=True)
 
-    def position(self, t_s: float) -> float:
-        if t_s <= self.t_start_s:
-            return float(self.s_start)
-        if t_s >= self.t_end_s:
-            return float(self.s_end)
-        frac = (t_s - self.t_start_s) / (self.t_end_s - self.t_start_s)
-        return float(self.s_start + frac * (self.s_end - self.s_start))
+    def positions(self, t_s: np.ndarray) -> np.ndarray:
+        """Return s at the times ``t_s``: s_start, the linear drift, then s_end."""
+        t = np.asarray(t_s, dtype=float)
+        frac = (t - self.t_start_s) / (self.t_end_s - self.t_start_s)
+        mid = self.s_start + frac * (self.s_end - self.s_start)
+        return np.where(t <= self.t_start_s, float(self.s_start),
+                        np.where(t >= self.t_end_s, float(self.s_end), mid))
 
 
 @dataclass(frozen=True)
-class StepCg:
+class StepCg(_Vectorised):
     """s jumps from ``s_before`` to ``s_after`` at ``t_step_s`` (store release)."""
 
     s_before: float = 0.0
@@ -86,8 +101,10 @@ class StepCg:
         check_scalar('s_after', self.s_after, lo=0.0, hi=1.0)
         check_scalar('t_step_s', self.t_step_s, lo=0.0)
 
-    def position(self, t_s: float) -> float:
-        return float(self.s_after if t_s >= self.t_step_s else self.s_before)
+    def positions(self, t_s: np.ndarray) -> np.ndarray:
+        """Return s_before before t_step_s, s_after from it on."""
+        t = np.asarray(t_s, dtype=float)
+        return np.where(t >= self.t_step_s, float(self.s_after), float(self.s_before))
 
 
 CG_SCHEDULE_KINDS: dict[str, type] = {

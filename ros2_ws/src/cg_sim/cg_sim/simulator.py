@@ -17,9 +17,9 @@ In-process closed-loop simulator: the same step functions the nodes call, in one
 
 Per sample k (t_k = k dt): the plant is sensed (y_k), the reference gives r_k, the baseline and
 the MRAC each compute their output from (y_k, r_k) (an input-aware law also from u_{k-1}, the
-elevator applied over the previous sample) and advance their own state, and the plant
-applies u_k = u_bl + u_ad (after the elevator limit) to advance to x_{k+1}. The node graph runs
-exactly this sequence in lock-step, one message exchange per sample.
+elevator of the previous sample: the command, or the servo's deflection) and advance their own
+state, and the plant applies u_k = u_bl + u_ad (after the elevator limit) to advance to x_{k+1}.
+The node graph runs exactly this sequence in lock-step, one message exchange per sample.
 """
 from __future__ import annotations
 
@@ -99,7 +99,7 @@ def simulate(scenario: Scenario) -> SimResult:
             K_z[k], cols['K_r'][k], e[k], cols['e_norm'][k] = ad.K_z, ad.K_r, ad.e, ad.e_norm
             in_dz[k], proj[k], cols['dead_zone'][k] = ad.in_deadzone, ad.projecting, ad.dead_zone
         applied = plant.step(bl.u_bl + u_ad)
-        u_prev = applied.u_applied
+        u_prev = applied.elevator  # the surface sensor: the deflection behind a servo
         for name, value in (('t', k * dt_s), ('alpha', x[0]), ('q', x[1]), ('y_alpha', y[0]),
                             ('y_q', y[1]), ('r', r), ('y_ref', bl.y_ref), ('u_bl', bl.u_bl),
                             ('u_ad', u_ad), ('u', applied.u_applied), ('s', applied.s)):
