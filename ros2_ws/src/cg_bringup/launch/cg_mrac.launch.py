@@ -27,13 +27,24 @@ policy becomes launch's: ``RESPAWN`` -> ``respawn=True`` with ``respawn_delay`` 
 exits (the plant ends the run; the baseline's loss ends it, logged with the reason). With
 ``record``, the recorder starts first and the plant waits (parameter ``wait_for``) until the
 recorder subscribes before step 0. ``reference:=false`` starts no reference node: the
-controllers take r from any /reference publisher (your own node).
+controllers take r from any /reference publisher (your own node). ``end_with_plant:=false``
+keeps the other nodes up after the plant has ended the run, until Ctrl-C (the launch test's
+launch_testing ends the launch itself, after its checks of the running launch).
+
+Shutdown lines (``[cg_mrac] ...``) say why the launch stops: the plant's verdict when it ends
+the run, or the node that ended on its own and what its loss means. The nodes that launch then
+stops print nothing more; a recorder that ends uncleanly (killed, crashed) gets its bag
+reindexed (``ros2 run cg_recording reindex BAG``, run by the launch), as under the supervisor.
 """
 import os
+import signal
+import subprocess
 import tempfile
 
 from cg_bringup import graph
 from cg_bringup.supervisor import node_environment, with_run_id
+from cg_common import exit_codes
+from cg_common.install_paths import find_executable
 from cg_common.run_source import new_run_id
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
@@ -52,6 +63,8 @@ ARGUMENTS = {
     'reference': ('true', 'false: no reference node, the controllers take r from any '
                   '/reference publisher (your own node)'),
     'duration_s': ('', 'run length in simulation time (s); empty: the scenario value'),
+    'end_with_plant': ('true', 'false: the other nodes stay up after the plant has ended the '
+                       'run, until Ctrl-C (what the launch test uses)'),
 }
 _FALSE = ('false', '0', 'no', 'off')
 
@@ -77,10 +90,68 @@ def _node(spec: graph.NodeSpec, parameters: list) -> Node:
                 respawn_max_retries=spec.max_respawns if respawn else -1)
 
 
-def _ends_the_run(node: Node, spec: graph.NodeSpec) -> RegisterEventHandler:
-    reason = f'{spec.name} exited: {spec.why}'
-    return RegisterEventHandler(OnProcessExit(target_action=node, on_exit=[
-        LogInfo(msg=f'[cg_mrac] {reason}'), EmitEvent(event=Shutdown(reason=reason))]))
+def _how(code: int) -> str:
+    """``code`` of a process as words: the exit code and its name, or the signal."""
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'killed by signal {-code}'
+    names = [n for n in exit_codes.__all__ if getattr(exit_codes, n) == code]
+    return f'exit code {code}' + (f', {names[0]}' if names else '')
+
+
+def _reindex(bag: str) -> str:
+    """Reindex the bag of a recorder that ended uncleanly; return the line to log."""
+    command = f'ros2 run {graph.RECORDER.package} reindex {bag}'
+    try:
+        # The reindex executable, not cg_recording.reindex: it needs mcap, a pip package that
+        # the launch's Python (the system python3 of a ROS install) may not see.
+        done = subprocess.run([str(find_executable(graph.RECORDER.package, 'reindex')), bag],
+                              capture_output=True, text=True, timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as err:
+        return f'reindex of {bag} failed ({err}); run: {command}'
+    out = (done.stdout.strip() or done.stderr.strip()).splitlines()
+    if done.returncode != 0:
+        return f'reindex of {bag} failed: {" ".join(out) or done.returncode}; run: {command}'
+    return f'reindexed ({command}): {out[-1] if out else bag}'
+
+
+def _on_exit(spec: graph.NodeSpec, record: str, end_with_plant: bool):
+    """
+    Return the OnProcessExit callback of a node whose exit ends the run (``spec.on_exit``).
+
+    A node that ends while the launch is already shutting down was stopped by it (the run
+    ended, Ctrl-C): nothing to say, unless it is the recorder and ended uncleanly, whose bag is
+    then reindexed. A node that ends on its own stops the launch, saying why.
+    """
+    def on_exit(event, context):
+        code, how = event.returncode, _how(event.returncode)
+        # The recorder closed its bag unless it was killed or crashed.
+        unclean = spec is graph.RECORDER and code not in (exit_codes.EXIT_OK,
+                                                          exit_codes.EXIT_DISK_FULL)
+        reindex = [f'reindexing {record}', _reindex(record)] if unclean else []
+        if context.is_shutdown:
+            if unclean:
+                reindex[0] = f'recorder ended uncleanly ({how}): {reindex[0]}'
+            return [LogInfo(msg=f'[cg_mrac] {line}') for line in reindex]
+        if spec.on_exit == graph.END_RUN:
+            verdict = (f'run complete ({spec.name} {how})' if code == exit_codes.EXIT_OK
+                       else f'the {spec.name} ended the run with {how}')
+            if not end_with_plant:
+                return [LogInfo(msg=f'[cg_mrac] {verdict}; end_with_plant:=false: the other '
+                                'nodes stay up until the launch is stopped (Ctrl-C)')]
+            reason = f'{verdict}: stopping the other nodes'
+        elif spec is graph.RECORDER and code == exit_codes.EXIT_DISK_FULL:
+            reason = (f'recorder: the disk of {record} is full ({how}): the run stops; what '
+                      'was written is a readable bag')
+        elif spec is graph.RECORDER and not unclean:
+            reason = f'recorder ended on its own ({how}): the bag is closed; the run stops'
+        else:
+            reason = f'{spec.name} ended on its own ({how}): {spec.why}'
+        return [LogInfo(msg=f'[cg_mrac] {line}') for line in [reason, *reindex]] \
+            + [EmitEvent(event=Shutdown(reason=reason))]
+    return on_exit
 
 
 def launch_setup(context, *args, **kwargs):
@@ -98,6 +169,7 @@ def launch_setup(context, *args, **kwargs):
     params = with_run_id(params, params[plant]['ros__parameters'].get('run_id') or new_run_id())
     params_file = graph.write_params(
         params, tempfile.mkdtemp(prefix='cg_mrac_launch_') + '/params.yaml')
+    end_with_plant = value['end_with_plant'].lower() not in _FALSE
     env = node_environment()
     actions = [SetEnvironmentVariable(name, env[name]) for name in
                ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
@@ -114,7 +186,8 @@ def launch_setup(context, *args, **kwargs):
         node = _node(spec, parameters)
         actions.append(node)
         if spec.on_exit != graph.RESPAWN:
-            actions.append(_ends_the_run(node, spec))
+            actions.append(RegisterEventHandler(OnProcessExit(
+                target_action=node, on_exit=_on_exit(spec, value['record'], end_with_plant))))
     return actions
 
 

@@ -16,20 +16,28 @@
 launch_testing test of the installed launch file ``cg_mrac.launch.py``: one short recorded run.
 
 ``generate_test_description`` includes the real launch file (lock-step, ``duration_s:=2.0``,
-``cg:=0.9``, scenario fig3_aft, ``record:=`` a temporary bag); the active test waits for the
-plant's ``run complete`` report and for its process to end, which ends the launch (the plant is
-``END_RUN``). After the shutdown: every process exited with ``EXIT_OK`` (cg_common.exit_codes:
-the plant gives its own verdict, the others are stopped by launch's SIGINT, which ends a node
-with 0), and the bag reads back closed, complete, with the plant's ``run complete`` status on
+``cg:=0.9``, scenario fig3_aft, ``record:=`` a temporary bag, ``end_with_plant:=false``); the
+active test waits for the plant's ``run complete`` report (on stderr, where ROS nodes log) and
+for its process to end; launch_testing then ends the launch, which stops the other nodes with
+SIGINT. After the shutdown: every process exited with ``EXIT_OK`` (cg_common.exit_codes: the
+plant gives its own verdict, the others are stopped by launch's SIGINT, which ends a node with
+0), and the bag reads back closed, complete, with the plant's ``run complete`` status on
 /diagnostics, and equal to the in-process simulation of the same scenario.
 
+Why ``end_with_plant:=false``: launch_testing fails a run whose launch ends before its active
+tests have finished ("Processes under test stopped before tests completed"), and by default the
+plant's exit ends this launch. The test thread that saw the exit would then race the launch's
+own shutdown. With the launch kept up, the active test always ends first; the default (the
+plant's end ends the launch, exit 0) is tested under ``ros2 launch`` by tests/test_ros2_launch.py.
+
 Run by ``colcon test`` on a ROS install (the launch_testing_ros pytest plugin collects it through
-the ``rostest`` mark; package.xml test_depends on launch_testing and launch_testing_ros). The pip
-path has no launch / launch_testing (PyPI has no wheels): there pytest skips this module, saying
-so, unless ROS_DISTRO is set (a sourced ROS install), where a missing launch_testing is an error.
-The file is named ``test_*.py``, not ``*.test.py``: pytest imports a test module by its stem,
-and ``test_x.test`` is not an importable name (``.test.py`` files are for ament_cmake's
-``add_launch_test``).
+the ``rostest`` mark; package.xml test_depends on launch_testing and launch_testing_ros), and by
+``launch_test FILE``; on the pip path, tests/test_launch_test_file.py runs it both ways with the
+real tools of ../shared/ros2-jazzy-tools. The pip path's own venv has no launch / launch_testing
+(PyPI has no wheels): there pytest skips this module, saying so, unless ROS_DISTRO is set (a
+sourced ROS install), where a missing launch_testing is an error. The file is named
+``test_*.py``, not ``*.test.py``: pytest imports a test module by its stem, and ``test_x.test``
+is not an importable name (``.test.py`` files are for ament_cmake's ``add_launch_test``).
 """
 import os
 from pathlib import Path
@@ -68,7 +76,7 @@ import numpy as np
 
 #: The launch arguments of the run under test (``record`` is added: a temporary bag).
 LAUNCH_ARGUMENTS = {'scenario': 'fig3_aft', 'cg': '0.9', 'mode': 'lockstep',
-                    'duration_s': '2.0'}
+                    'duration_s': '2.0', 'end_with_plant': 'false'}
 #: The same run as a Scenario, for the in-process simulation the bag must equal.
 SCENARIO = get_scenario('fig3_aft').replace(duration_s=2.0, plant={'cg_s_start': 0.9})
 #: Wall time allowed for the graph to come up (start_timeout_s 60 s) and fly the run.
@@ -89,8 +97,8 @@ def generate_test_description():
     bag_dir = Path(tempfile.mkdtemp(prefix='cg_mrac_launch_test_')) / 'bag'
     arguments = {**LAUNCH_ARGUMENTS, 'record': str(bag_dir)}
     return LaunchDescription([
-        # The nodes log to stdout (what proc_output reads), line by line.
-        SetEnvironmentVariable('RCUTILS_LOGGING_USE_STDOUT', '1'),
+        # The nodes log to stderr (rcutils' default), line by line: what proc_output waits on.
+        SetEnvironmentVariable('RCUTILS_LOGGING_USE_STDOUT', '0'),
         SetEnvironmentVariable('RCUTILS_LOGGING_BUFFERED_STREAM', '1'),
         IncludeLaunchDescription(PythonLaunchDescriptionSource(str(launch_file())),
                                  launch_arguments=arguments.items()),
@@ -99,11 +107,12 @@ def generate_test_description():
 
 
 class TestTheRun(unittest.TestCase):
-    """While the launch runs: the plant completes the run and ends."""
+    """While the launch runs: the plant completes the run and ends (the launch stays up)."""
 
     def test_the_plant_reports_run_complete_and_exits(self, proc_output, proc_info):
         proc_output.assertWaitFor(f'run complete: {SCENARIO.n_steps} steps',
-                                  process=PLANT.executable, timeout=RUN_TIMEOUT_S)
+                                  process=PLANT.executable, timeout=RUN_TIMEOUT_S,
+                                  stream='stderr')
         proc_info.assertWaitForShutdown(process=PLANT.executable, timeout=60.0)
 
 
