@@ -120,6 +120,9 @@ tools_source() {
 setup_ros2_tools() {
   local src want stamp="$TOOLS_VENV/.cg-ros2-tools.sha256" missing=""
   src="$(tools_source)" || return 0
+  # ros_wheels_bootstrapper (the ros-jazzy wheels' .pth) re-executes a venv's Python once with
+  # that venv's lib/ on LD_LIBRARY_PATH, unless a parent's Python did: let the tools' do it.
+  if [ -n "${_ROS_WHEELS_BOOTSTRAP_COMPLETE:-}" ]; then unset LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMPLETE; fi
   want="$( (cat "$ROOT/requirements.txt" "$src/install.sh" "$src/README.md";
             echo "pytest==$TOOLS_PYTEST") | sha256sum | cut -d' ' -f1)"
   if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
@@ -146,7 +149,8 @@ setup_ros2_tools() {
     echo "$want" > "$stamp"
   fi
   # The workspace again, for the tools' venv (a subshell: the project's venv stays active here).
-  (set +u; source "$TOOLS_VENV/bin/activate"; set -u
+  (unset PYTHONPATH
+   set +u; source "$TOOLS_VENV/bin/activate"; set -u
    export AMENT_PREFIX_PATH="$TOOLS_VENV" CMAKE_PREFIX_PATH="$TOOLS_VENV"
    build_workspace ros2-tools)
 }

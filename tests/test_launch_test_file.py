@@ -1,29 +1,32 @@
 """
-The launch_testing test of the launch file (cg_bringup/test/test_cg_mrac_launch.py), checked here.
+The launch_testing test of the launch file (cg_bringup/test/test_cg_mrac_launch.py), run for real.
 
-It runs only on a ROS install (colcon test in the Docker image). Here: pytest skips it with a
-reason when launch is absent and refuses to skip on a sourced ROS install; its description,
-built with stand-ins for launch / launch_testing, includes the installed launch file with
-declared arguments only, and its SCENARIO is the run those arguments make; its post-shutdown bag
-checks pass on a bag the supervisor records of that same run.
+With the real tools (tests/ros2_tools.py: ../shared/ros2-jazzy-tools in .venv-ros2-tools) it
+runs the way a ROS install runs it: ``colcon test`` of cg_bringup (pytest with the launch_testing
+and launch_testing_ros plugins; Ubuntu 24.04's pytest 7.4) and ``launch_test FILE``
+(launch_testing's own runner); both must pass every check (the active test, and the exit codes
+and bag checks after the shutdown). Without launch (the pip path's venv) pytest skips it with a
+reason, and refuses to skip on a sourced ROS install.
 """
 from __future__ import annotations
 
-import ast
-import importlib.util
 import os
 from pathlib import Path
 import subprocess
 import sys
-import types
+import xml.etree.ElementTree as ElementTree
 
-from cg_bringup import graph
-from cg_bringup.supervisor import run_graph
 import pytest
+from ros2_tools import tools_env
 
 ROOT = Path(__file__).resolve().parents[1]
-LAUNCH_TEST = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'test' / 'test_cg_mrac_launch.py'
-LAUNCH_FILE = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'launch' / 'cg_mrac.launch.py'
+WS = ROOT / 'ros2_ws'
+LAUNCH_TEST = WS / 'src' / 'cg_bringup' / 'test' / 'test_cg_mrac_launch.py'
+#: The launch test's checks, each of which must have run and passed.
+CHECKS = ('test_the_plant_reports_run_complete_and_exits',
+          'test_every_process_of_the_graph_exited_ok',
+          'test_the_bag_reads_back_as_the_in_process_run',
+          'test_the_bag_holds_the_plants_run_complete_status')
 
 
 def _pytest(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess:
@@ -44,93 +47,45 @@ def test_pip_path_skips_it_with_a_reason_and_a_ros_install_does_not():
     assert result.returncode != 0 and 'skipped' not in out, out
 
 
-def _declared_launch_arguments() -> set[str]:
-    tree = ast.parse(LAUNCH_FILE.read_text(encoding='utf-8'))
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and [getattr(t, 'id', '') for t in node.targets] == [
-                'ARGUMENTS']:
-            return set(ast.literal_eval(node.value))
-    raise AssertionError(f'{LAUNCH_FILE}: no ARGUMENTS mapping')
-
-
-class _Recorded:
-    """A stand-in launch entity: keeps its constructor arguments."""
-
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-def _load_launch_test(monkeypatch) -> tuple[types.ModuleType, set]:
-    """Import the launch test with stand-ins for launch / launch_testing (absent here)."""
-    post_shutdown: set = set()
-
-    def post_shutdown_test():
-        def mark(cls):
-            post_shutdown.add(cls)
-            return cls
-        return mark
-
-    modules = {
-        'launch': {'LaunchDescription': lambda entities: list(entities)},
-        'launch.actions': {'IncludeLaunchDescription': type('IncludeLaunchDescription',
-                                                            (_Recorded,), {}),
-                           'SetEnvironmentVariable': type('SetEnvironmentVariable',
-                                                          (_Recorded,), {})},
-        'launch.launch_description_sources': {
-            'PythonLaunchDescriptionSource': type('PythonLaunchDescriptionSource',
-                                                  (_Recorded,), {})},
-        'launch_testing': {'post_shutdown_test': post_shutdown_test},
-        'launch_testing.actions': {'ReadyToTest': type('ReadyToTest', (_Recorded,), {})},
-        'launch_testing.asserts': {'assertExitCodes': lambda *a, **k: None},
-        'launch_testing_ros': {},
-    }
-    for name, attrs in modules.items():
-        module = types.ModuleType(name)
-        module.__dict__.update(attrs)
-        monkeypatch.setitem(sys.modules, name, module)
-    sys.modules['launch_testing'].actions = sys.modules['launch_testing.actions']
-    sys.modules['launch_testing'].asserts = sys.modules['launch_testing.asserts']
-    spec = importlib.util.spec_from_file_location('cg_mrac_launch_test', LAUNCH_TEST)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module, post_shutdown
-
-
-def test_description_includes_the_installed_launch_file_with_declared_arguments(monkeypatch):
-    module, post_shutdown = _load_launch_test(monkeypatch)
-    marks = [m.name for m in module.generate_test_description.pytestmark]
-    assert marks == ['rostest'], marks  # what launch_testing_ros's pytest plugin collects
-    entities, context = module.generate_test_description()
-    include = [e for e in entities if type(e).__name__ == 'IncludeLaunchDescription']
-    assert len(include) == 1 and type(entities[-1]).__name__ == 'ReadyToTest'
-    source = include[0].args[0]
-    installed = Path(source.args[0])
-    assert installed.parts[-4:] == ('share', 'cg_bringup', 'launch', 'cg_mrac.launch.py')
-    assert installed.resolve().read_bytes() == LAUNCH_FILE.read_bytes()
-    arguments = dict(include[0].kwargs['launch_arguments'])
-    assert set(arguments) <= _declared_launch_arguments(), sorted(arguments)
-    # The recorder creates the bag directory itself (it refuses an existing one).
-    bag_dir = Path(context['bag_dir'])
-    assert arguments['record'] == str(bag_dir) and not bag_dir.exists()
-    assert bag_dir.parent.is_dir()
-    # SCENARIO (what the bag is compared with) is the run the launch arguments make.
-    made = graph.build_params(scenario=arguments['scenario'],
-                              sets=[f'plant.cg_s_start={arguments["cg"]}'],
-                              mode=arguments['mode'], duration_s=float(arguments['duration_s']))
-    assert made == graph.build_params(scenario=module.SCENARIO, mode=arguments['mode'])
-    assert module.TestAfterShutdown in post_shutdown
-    assert module.TestTheRun not in post_shutdown
+def _checks_passed(out: str) -> None:
+    """Every check of the launch test ran and passed (unittest's verbose lines)."""
+    for check in CHECKS:
+        lines = [ln for ln in out.splitlines() if ln.startswith(f'{check} (')]
+        assert lines, f'{check} did not run:\n{out[-6000:]}'
+    assert out.count(' ... ok') >= len(CHECKS), out[-6000:]
 
 
 @pytest.mark.graph
-@pytest.mark.timeout(600)
-def test_post_shutdown_bag_checks_pass_on_the_same_run_recorded_by_the_supervisor(
-        monkeypatch, tmp_path):
-    module, _ = _load_launch_test(monkeypatch)
-    bag = tmp_path / 'bag'
-    code = run_graph(module.SCENARIO, record=bag, log_dir=tmp_path / 'logs',
-                           timeout_s=240.0)
-    assert code == 0, sorted(p.name for p in (tmp_path / 'logs').iterdir())
-    checks = module.TestAfterShutdown()
-    checks.test_the_bag_reads_back_as_the_in_process_run(bag)
-    checks.test_the_bag_holds_the_plants_run_complete_status(bag)
+@pytest.mark.timeout(900)
+def test_colcon_test_runs_the_launch_test_and_it_passes(tmp_path):
+    env = tools_env()
+    results = tmp_path / 'test_results'
+    cmd = ['python', '-m', 'colcon', '--log-base', str(tmp_path / 'log'), 'test',
+           '--base-paths', 'src', '--build-base', 'build-ros2-tools',
+           '--install-base', 'install-ros2-tools', '--test-result-base', str(results),
+           '--packages-select', 'cg_bringup', '--event-handlers', 'console_direct+',
+           '--return-code-on-test-failure', '--pytest-args', '-s', str(LAUNCH_TEST)]
+    done = subprocess.run(cmd, cwd=WS, env=env, capture_output=True, text=True, timeout=840)
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out[-6000:]
+    assert 'launch_testing-' in out and 'launch_testing_ros-' in out, out[-6000:]  # plugins
+    suite = ElementTree.parse(results / 'cg_bringup' / 'pytest.xml').getroot().find('testsuite')
+    counts = {k: int(suite.get(k)) for k in ('tests', 'failures', 'errors', 'skipped')}
+    assert counts == {'tests': 1, 'failures': 0, 'errors': 0, 'skipped': 0}, counts
+    _checks_passed(out)
+    result = subprocess.run(['python', '-m', 'colcon', 'test-result', '--test-result-base',
+                             str(results), '--verbose'], cwd=WS, env=env, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0 and '0 errors, 0 failures, 0 skipped' in result.stdout, \
+        result.stdout + result.stderr
+
+
+@pytest.mark.graph
+@pytest.mark.timeout(900)
+def test_launch_test_runs_it_and_it_passes(tmp_path):
+    done = subprocess.run(['launch_test', str(LAUNCH_TEST)], cwd=tmp_path, env=tools_env(),
+                          capture_output=True, text=True, timeout=840)
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out[-6000:]
+    _checks_passed(out)
+    assert 'Processes under test stopped before tests completed' not in out
