@@ -114,7 +114,8 @@ def _reindex(bag: str) -> str:
     out = (done.stdout.strip() or done.stderr.strip()).splitlines()
     if done.returncode != 0:
         return f'reindex of {bag} failed: {" ".join(out) or done.returncode}; run: {command}'
-    return f'reindexed ({command}): {out[-1] if out else bag}'
+    last = out[-1].removeprefix('reindex: ') if out else bag  # the tool names itself
+    return f'reindexed ({command}): {last}'
 
 
 def _on_exit(spec: graph.NodeSpec, record: str, end_with_plant: bool):
