@@ -330,7 +330,7 @@ def node_parameter_names(node: str) -> set[str]:
 def run_sh_subcommands() -> set[str]:
     text = RUN_SH.read_text(encoding='utf-8')
     body = text[text.index('case "$cmd" in'):]
-    return set(re.findall(r'^\s*([a-z]+)\)', body, re.MULTILINE))
+    return set(re.findall(r'^\s*([a-z][a-z0-9-]*)\)', body, re.MULTILINE))
 
 
 def launch_arguments(launch_file: Path) -> set[str] | None:

@@ -11,7 +11,7 @@ prefix cg_bringup``), one terminal each, and compared with what the docs promise
   refusals of docs/ros-install.md (out of range, read-only, wrong type) name the reason;
   ``ros2 param dump`` is the tuning in force and ``ros2 param load`` puts it back;
 - ``ros2 service call``: /mrac/set_adaptation holds the gains, /mrac/reset_gains zeroes them,
-  seen on ``ros2 topic echo --once /mrac/output`` (the documented fields, this run's id);
+  seen on ``ros2 topic echo /mrac/output --once`` (the documented fields, this run's id);
 - ``ros2 topic pub /reference`` with ``reference:=false``: the controllers fly the user's r;
 - the CLI's daemon is stopped at the end (``ros2 daemon stop``).
 """
@@ -198,7 +198,7 @@ def test_ros2_param_dump_is_the_tuning_in_force_and_load_puts_it_back(graph, tmp
 
 
 def _echo_mrac_output() -> dict:
-    out = ros2('topic', 'echo', '--once', '/mrac/output', timeout=90).stdout
+    out = ros2('topic', 'echo', '/mrac/output', '--once', timeout=90).stdout
     msg = yaml.safe_load(out.split('\n---')[0])
     assert msg['name'] == list(FIELDS['/mrac/output']), msg['name']
     assert msg['header']['frame_id'].startswith('run-'), msg['header']

@@ -154,7 +154,7 @@ def test_launch_file_starts_what_the_supervisor_starts(monkeypatch):
     assert {'scenario', 'cg', 'mode', 'record'} <= declared
     opaque = [e for e in entities if type(e).__name__ == 'OpaqueFunction'][0]
     context = {'scenario': 'cg_drift', 'cg': '0.25', 'mode': 'realtime', 'record': '',
-               'mrac': 'true', 'reference': 'true', 'duration_s': ''}
+               'mrac': 'true', 'reference': 'true', 'duration_s': '', 'end_with_plant': 'true'}
     actions = opaque.kwargs['function'](context)
     expected = graph.build_params(scenario='cg_drift', sets=['plant.cg_s_start=0.25'],
                                   mode='realtime')
@@ -211,7 +211,7 @@ def test_launch_file_finds_the_plant_by_its_role_not_its_place(monkeypatch):
               if type(e).__name__ == 'OpaqueFunction'][0]
     opaque.kwargs['function']({'scenario': '', 'cg': '0.4', 'mode': 'lockstep',
                                'record': '/tmp/bag', 'mrac': 'true', 'reference': 'true',
-                               'duration_s': '1.0'})
+                               'duration_s': '1.0', 'end_with_plant': 'true'})
     assert [n['name'] for n in made['nodes']][:2] == [graph.RECORDER.name, plant.name]
     params = graph.load_params(made['nodes'][1]['parameters'][0])
     assert params[plant.name]['ros__parameters']['wait_for'] == graph.RECORDER.name
