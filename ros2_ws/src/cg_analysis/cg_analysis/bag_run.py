@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from cg_common.cdr_vector import MessageError, PositionReader, read_frame_id
-from cg_common.interfaces import FIELDS
+from cg_common.interfaces import EARLIER_FIELDS, FIELDS
 from cg_mrac.laws import LAWS
 from cg_recording.bag_reader import BagError, BagInfo, find_mcap, iter_mcap
 from cg_sim.simulator import SimResult
@@ -148,7 +148,8 @@ def read_bag(path: str | Path) -> BagRun:
                 layout = layouts.get((topic, frame))
                 if layout is None:
                     layout = layouts[(topic, frame)] = PositionReader(
-                        FIELDS[topic], LEGACY_FIELDS.get(topic, FIELDS[topic]))
+                        FIELDS[topic], LEGACY_FIELDS.get(topic, FIELDS[topic]),
+                        *EARLIER_FIELDS.get(topic, ()))
                 try:
                     t_ns, pos = layout.read(data)
                 except MessageError as err:
@@ -252,8 +253,9 @@ def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
         got = vectors[topic]
         for i, t in enumerate(stamps):
             v = got.get(int(t))
-            if v is not None:
-                out[i] = v
+            if v is not None:  # a bag of EARLIER_FIELDS: the fields added since are 0
+                out[i, :len(v)] = v
+                out[i, len(v):] = 0.0
         missing = int(np.isnan(out[:, 0]).sum())
         if got and missing:
             info.missing[topic] = missing
@@ -288,4 +290,7 @@ def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
         projecting=mrac('projecting') > 0.5,
         s=col('/plant/applied', 'cg_s', tabs),
         dead_zone=mrac('dead_zone').copy(),
+        K_u=mrac('K_u').copy(),
+        estimate=np.column_stack([mrac('a21_hat'), mrac('a22_hat'), mrac('b2_hat')]),
+        change=mrac('change') > 0.5,
     ), mrac_ok

@@ -59,17 +59,31 @@ from cg_mrac.settings import MracSettings
 from cg_plant.plant_settings import ADMIRE_SERVO
 import numpy as np
 
-__all__ = ['HEADLINE_AMPLITUDES', 'HEADLINE_LAW', 'HEADLINE_SEEDS', 'headline_cases',
+__all__ = ['HEADLINE_AMPLITUDES', 'HEADLINE_LAW', 'HEADLINE_SEEDS', 'HELD_OUT_CASES',
+           'HELD_OUT_SEED', 'headline_cases',
            'headline_rows', 'headline_verdict', 'main', 'margin_table', 'summary']
 
 #: The headline's command amplitudes (rad): 0.002 to 0.2 (100x).
 HEADLINE_AMPLITUDES = (0.002, 0.005, 0.02, 0.05, 0.1, 0.2)
 #: The recommended law: ``study headline`` runs it, with its own tuning, when given no law.
-HEADLINE_LAW = 'normalised_nominal'
+HEADLINE_LAW = 'composite'
 #: Noise seeds of every noisy headline case (the worst one is reported).
 HEADLINE_SEEDS = 20
 #: A c.g. drift or store release must be back within the bound this long after it (s).
 RECOVERY_LIMIT_S = 30.0
+#: Error reduction the constant-c.g. lines need, without and with sensor noise.
+TARGET_CLEAN = 27.0
+TARGET_NOISY = 10.0
+#: First of the held-out noise seeds: a range disjoint from the tuning seeds 0..HEADLINE_SEEDS-1.
+HELD_OUT_SEED = 1000
+#: Cases the tuning never used: (name, c.g. motion, command profile, period (s), duration (s)).
+HELD_OUT_CASES = (
+    ('mid c.g. 0.5', 'mid', 'square', 20.0, 400.0),
+    ('square 10 s', 'aft', 'square', 10.0, 200.0),
+    ('square 40 s', 'aft', 'square', 40.0, 400.0),
+    ('3-2-1-1', 'aft', 'multistep_3211', 20.0, 200.0),
+    ('sweep 0.1-3 rad/s', 'aft', 'sweep', 60.0, 300.0),
+)
 
 
 def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
@@ -161,6 +175,10 @@ def _check_margin_args(args: argparse.Namespace) -> None:
         raise ParameterError(f'--duration must hold at least one period ({args.period:g} s); '
                              f'found {args.duration}')
     check_scalar('--noise', args.noise, lo=0.0)
+    if check_scalar('--delay-on', args.delay_on, lo=0.0) >= 0.75 * args.duration:
+        raise ParameterError(f'--delay-on must leave the last quarter of the run after it '
+                             f'(< 0.75 --duration = {0.75 * args.duration:g} s); found '
+                             f'{args.delay_on:g}')
     check_scalar('--max-delay', args.max_delay, lo=0.0, lo_open=True, hi=1.0)
     check_scalar('--tol', args.tol, lo=0.0, lo_open=True)
     _count('--points', args.points, 1)
@@ -192,6 +210,8 @@ def margin_table(results, configs) -> str:
 def _margin(args: argparse.Namespace) -> int:
     extra = _parse_set(args.set)
     plant: dict[str, Any] = {'servo_enabled': True, **ADMIRE_SERVO} if args.servo else {}
+    if args.delay_on:
+        plant['input_delay_on_s'] = args.delay_on
     base = Case(amplitude_rad=args.amplitude, cg=args.cg, noise=args.noise,
                 duration_s=args.duration, period_s=args.period, seed=args.seed)
     configs = [(base.baseline().replace(plant=plant), 'baseline only')]
@@ -234,79 +254,130 @@ def headline_tuning(law: str, gamma: float | None = None,
 def headline_cases(law: str = HEADLINE_LAW, gamma: float | None = None,
                    epsilon: float | None = None, extra: dict[str, Any] | None = None,
                    amplitudes: Sequence[float] = HEADLINE_AMPLITUDES, long_s: float = 1000.0,
-                   seed: int = 0, seeds: int = HEADLINE_SEEDS) -> list[Case]:
+                   seed: int = 0, seeds: int = HEADLINE_SEEDS,
+                   held_out_seed: int = HELD_OUT_SEED, held_out_cases: bool = True) -> list[Case]:
     """
     Build the headline cases of one law and tuning (its own where ``gamma``/``epsilon`` are None).
 
-    At every amplitude: aft c.g. to ``long_s``, forward c.g. to 200 s, c.g. drift 0 -> 1 over
-    0-300 s (400 s) and store release at 100 s (300 s); without noise (``seed``) and with
-    noise level 1 over ``seeds`` seeds from ``seed`` on.
+    The target cases, at every amplitude: aft c.g. to ``long_s``, forward c.g. to 200 s, c.g.
+    drift 0 -> 1 over 0-300 s (400 s) and store release at 100 s (300 s); without noise (seed
+    ``seed``) and with noise level 1 over ``seeds`` seeds from ``seed`` on (the tuning set) and
+    as many from ``held_out_seed`` on (held out). With ``held_out_cases`` also
+    ``HELD_OUT_CASES`` at every amplitude, without noise and over the held-out seeds.
     """
     gamma, epsilon, own = headline_tuning(law, gamma, epsilon)
     ex = tuple(sorted({**own, **(extra or {})}.items()))
-    runs = (('aft', long_s), ('forward', 200.0), ('drift', 400.0), ('step', 300.0))
+    runs = (('aft', 'square', 20.0, long_s), ('forward', 'square', 20.0, 200.0),
+            ('drift', 'square', 20.0, 400.0), ('step', 'square', 20.0, 300.0))
+    tuning = list(range(seed, seed + seeds))
+    held = list(range(held_out_seed, held_out_seed + seeds))
+    if set(tuning) & set(held):
+        raise ParameterError(f'the held-out seeds ({held_out_seed}..{held[-1]}) overlap the '
+                             f'tuning seeds ({seed}..{tuning[-1]})')
+    plan = [(r, (0.0, [seed]), (1.0, tuning + held)) for r in runs]
+    if held_out_cases:
+        plan += [((cg, profile, period, duration), (0.0, [seed]), (1.0, held))
+                 for _, cg, profile, period, duration in HELD_OUT_CASES]
     cases = []
-    for noise, seed_list in ((0.0, [seed]), (1.0, range(seed, seed + seeds))):
-        for a in amplitudes:
-            for cg, duration in runs:
-                cases += [Case(law, gamma, epsilon, a, cg, noise, duration, seed=s, extra=ex)
-                          for s in seed_list]
+    for (cg, profile, period, duration), *noises in plan:
+        for noise, seed_list in noises:
+            for a in amplitudes:
+                cases += [Case(law, gamma, epsilon, a, cg, noise, duration, period, s, ex,
+                               profile) for s in seed_list]
     return cases
 
 
+def _targets(noise: float) -> float:
+    """The error reduction a constant-c.g. line needs: with noise or without."""
+    return TARGET_NOISY if noise > 0.0 else TARGET_CLEAN
+
+
 def _row_ok(r: dict[str, Any], target: float) -> bool:
-    if r['cg'] == 'aft':
+    if r['cg'] in ('aft', 'mid'):
         return (r['status'] == 'converged' and r['reduction_200'] >= target
                 and r['reduction_end'] >= target)
     if r['cg'] == 'forward':
-        return r['status'] != 'unstable' and r['rms_vs_baseline_pct'] < 1.0
+        limit = 1.0 if r['noise'] > 0.0 else 0.0005  # 0.000 % as printed, without noise
+        return r['status'] != 'unstable' and r['rms_vs_baseline_pct'] < limit
     return r['status'] != 'unstable' and r['recovery_s'] <= RECOVERY_LIMIT_S
 
 
-def headline_rows(rows: Sequence[dict[str, Any]], target: float = 5.0) -> list[dict[str, Any]]:
-    """
-    One row per (c.g., noise, amplitude): the worst seed of each measure.
+def _line(r: dict[str, Any]) -> str:
+    """The name of a headline line: the c.g. motion, and the command when not the square wave."""
+    label = r['cg']
+    for name, cg, profile, period, _ in HELD_OUT_CASES:
+        if (cg, profile, period) == (r['cg'], r['profile'], r['period_s']):
+            return name
+    return label
 
-    ``seeds``: how many runs; ``failed``: how many of them miss the requirement; ``status``
-    the worst class (unstable > pinned > drifting > converged); reductions the smallest, RMS vs
+
+def headline_rows(rows: Sequence[dict[str, Any]], target: float | None = None,
+                  held_out_seed: int = HELD_OUT_SEED) -> list[dict[str, Any]]:
+    """
+    One row per (seed set, line, noise, amplitude): the worst seed of each measure.
+
+    ``set``: 'tuning' (seeds below ``held_out_seed``) or 'held-out' (a noise-free run belongs to
+    both); ``seeds``: how many runs; ``failed``: how many of them miss the requirement
+    (``target`` x error reduction, default 27 without noise and 10 with it); ``status`` the
+    worst class (unstable > pinned > drifting > converged); reductions the smallest, RMS vs
     baseline and recovery the largest over the seeds.
     """
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault((r['cg'], r['noise'], r['amplitude_rad']), []).append(r)
+        line = _line(r)
+        sets = (('tuning', 'held-out') if r['noise'] == 0.0 else
+                ('held-out',) if r['seed'] >= held_out_seed else ('tuning',))
+        if line not in ('aft', 'forward', 'drift', 'step'):
+            sets = ('held-out',)
+        for st in sets:
+            groups.setdefault((st, line, r['noise'], r['amplitude_rad']), []).append(r)
     out = []
-    for (cg, noise, amp), rs in groups.items():
-        out.append({'cg': cg, 'noise': noise, 'amplitude_rad': amp, 'seeds': len(rs),
-                    'failed': sum(not _row_ok(r, target) for r in rs),
+    for (st, line, noise, amp), rs in groups.items():
+        tg = _targets(noise) if target is None else target
+        out.append({'set': st, 'line': line, 'cg': rs[0]['cg'], 'noise': noise,
+                    'amplitude_rad': amp, 'seeds': len(rs), 'target': tg,
+                    'failed': sum(not _row_ok(r, tg) for r in rs),
                     'status': min((r['status'] for r in rs), key=STATUSES.index),
                     'reduction_200': min(r['reduction_200'] for r in rs),
                     'reduction_end': min(r['reduction_end'] for r in rs),
                     'rms_vs_baseline_pct': max(r['rms_vs_baseline_pct'] for r in rs),
                     'recovery_s': max(r['recovery_s'] for r in rs)})
-    return sorted(out, key=lambda r: (list(CG_MOTIONS).index(r['cg']), r['noise'],
+    order = ['aft', 'forward', 'drift', 'step'] + [c[0] for c in HELD_OUT_CASES]
+    return sorted(out, key=lambda r: (r['set'] != 'tuning', order.index(r['line']), r['noise'],
                                       r['amplitude_rad']))
 
 
-def headline_verdict(rows: Sequence[dict[str, Any]], target: float = 5.0) -> tuple[str, bool]:
+def headline_verdict(rows: Sequence[dict[str, Any]], target: float | None = None,
+                     held_out_seed: int = HELD_OUT_SEED) -> tuple[str, bool]:
     """
-    Markdown table of the headline (worst seed per line) and whether every run meets it.
+    Markdown tables of the headline (worst seed per line) and whether the held-out lines meet it.
 
-    aft: converged and >= ``target`` x error reduction at 200 s and at the end; forward:
-    RMS(adaptive - baseline only) < 1 % of the amplitude; drift and step: back within the
-    bound <= RECOVERY_LIMIT_S after the end of the drift / the release. None unstable.
+    aft: converged and >= the target error reduction (27 x without noise, 10 x with it) at 200 s
+    and at the end; forward: RMS(adaptive - baseline only) < 1 % of the amplitude with noise,
+    0.000 % without; drift and step: back within the bound <= RECOVERY_LIMIT_S after the end of
+    the drift / the release. None unstable. The verdict is on the held-out seeds of these four
+    lines; the tuning seeds and the held-out cases (``HELD_OUT_CASES``, judged like aft) are
+    reported beside them.
     """
-    lines = ['| c.g. | noise | amplitude (rad) | seeds | worst class | reduction @200 s | '
-             'reduction @end | RMS vs baseline (% amp) | recovery (s) | runs failing | ok |',
-             '|---|---|---:|---:|---|---:|---:|---:|---:|---:|---|']
-    all_ok = True
-    for r in headline_rows(rows, target):
-        ok = r['failed'] == 0
-        all_ok &= ok
-        lines.append(f"| {r['cg']} | x{r['noise']:g} | {r['amplitude_rad']:g} | {r['seeds']} | "
-                     f"{r['status']} | {r['reduction_200']:.1f} | {r['reduction_end']:.1f} | "
-                     f"{r['rms_vs_baseline_pct']:.3f} | {r['recovery_s']:.0f} | {r['failed']} | "
-                     f"{'yes' if ok else 'NO'} |")
-    return '\n'.join(lines), all_ok
+    head = ('| c.g. / case | noise | amplitude (rad) | seeds | worst class | reduction @200 s | '
+            'reduction @end | RMS vs baseline (% amp) | recovery (s) | runs failing | ok |\n'
+            '|---|---|---:|---:|---|---:|---:|---:|---:|---:|---|')
+    parts, all_ok = [], True
+    lines = headline_rows(rows, target, held_out_seed)
+    for st, title in (('tuning', 'Tuning set (the seeds the tuning was chosen on)'),
+                      ('held-out', 'Held-out seeds and cases (never used for tuning)')):
+        body = []
+        for r in (x for x in lines if x['set'] == st):
+            ok = r['failed'] == 0
+            if st == 'held-out' and r['line'] in ('aft', 'forward', 'drift', 'step'):
+                all_ok &= ok
+            body.append(f"| {r['line']} | x{r['noise']:g} | {r['amplitude_rad']:g} | "
+                        f"{r['seeds']} | {r['status']} | {r['reduction_200']:.1f} | "
+                        f"{r['reduction_end']:.1f} | {r['rms_vs_baseline_pct']:.3f} | "
+                        f"{r['recovery_s']:.0f} | {r['failed']} | {'yes' if ok else 'NO'} |")
+        if body:
+            parts.append(f'**{title}**\n\n{head}\n' + '\n'.join(body))
+    return '\n\n'.join(parts), all_ok
 
 
 def summary(rows: Sequence[dict[str, Any]]) -> str:
@@ -380,7 +451,11 @@ def build_parser() -> argparse.ArgumentParser:
                    'own)')
     h.add_argument('--long', type=float, default=1000.0, help='aft-c.g. run length (s)')
     h.add_argument('--seeds', type=int, default=HEADLINE_SEEDS,
-                   help='noise seeds per noisy case (the worst is reported)')
+                   help='noise seeds per noisy case and seed set (the worst is reported)')
+    h.add_argument('--held-out-seed', type=int, default=HELD_OUT_SEED,
+                   help='first held-out noise seed (the tuning seeds are --seed on)')
+    h.add_argument('--no-held-out-cases', action='store_true',
+                   help='only the target cases (aft, forward, drift, step)')
     _common(h)
     d = sub.add_parser('margin', help='time-delay margin of baseline only and of laws, tunings')
     d.add_argument('--laws', nargs='*', default=[], choices=sorted(LAWS))
@@ -393,6 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument('--noise', type=float, default=0.0, help='noise level (multiple of std)')
     d.add_argument('--servo', action='store_true', help="with ADMIRE's elevator servo (20 rad/s, "
                    '150 deg/s, 30 deg)')
+    d.add_argument('--delay-on', type=float, default=0.0,
+                   help='time the delay begins (s; 0: from the start): e.g. once the gains have '
+                   'converged; the run must go on long enough after it')
     d.add_argument('--max-delay', type=float, default=0.3, help='largest delay tried (s)')
     d.add_argument('--tol', type=float, default=0.001, help='bracket width to stop at (s)')
     d.add_argument('--points', type=int, default=29, help='delays per configuration and round '
@@ -449,7 +527,8 @@ def _run(args: argparse.Namespace) -> int:
                              args.noise, args.duration, extra, args.seed, args.period)
     else:
         cases = headline_cases(args.law, args.gamma, args.epsilon, extra, long_s=args.long,
-                               seed=args.seed, seeds=args.seeds)
+                               seed=args.seed, seeds=args.seeds, held_out_seed=args.held_out_seed,
+                               held_out_cases=not args.no_held_out_cases)
     th = Thresholds(bound_rel=args.bound_rel, drift_tol=args.drift_tol)
     rows = run_study(cases, args.out, jobs=args.jobs, scheduler=args.scheduler,
                      batch_size=args.batch_size, thresholds=th, progress=not args.no_progress,
@@ -463,7 +542,7 @@ def _run(args: argparse.Namespace) -> int:
             print(f'map written to {p}')
     print(summary(rows))
     if args.cmd == 'headline':
-        table, ok = headline_verdict(rows)
+        table, ok = headline_verdict(rows, held_out_seed=args.held_out_seed)
         (args.out / 'headline.md').write_text(table + '\n')
         print(table)
         print(f'headline target {"met" if ok else "not met"}')

@@ -42,16 +42,17 @@ from cg_plant.reference import ReferenceSettings
 from cg_sim.scenario import Scenario
 import numpy as np
 
-__all__ = ['CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'STUDY_DT_S', 'Case', 'grid_cases',
+__all__ = ['CASE_PROFILES', 'CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'STUDY_DT_S', 'Case', 'grid_cases',
            'sample_cases', 'unique']
 
 #: Sensor noise std (alpha rad, q rad/s) at noise level 1; a case's ``noise`` multiplies it.
 NOISE_STD = (0.0005, 0.002)
 
-#: c.g. motions: name -> plant settings (aft/forward constant, linear drift 0 -> 1 over 300 s,
-#: step 0 -> 1 at 100 s = store release).
+#: c.g. motions: name -> plant settings (aft/mid/forward constant, linear drift 0 -> 1 over
+#: 300 s, step 0 -> 1 at 100 s = store release).
 CG_MOTIONS: dict[str, dict[str, Any]] = {
     'aft': {'cg_schedule': 'constant', 'cg_s_start': 1.0},
+    'mid': {'cg_schedule': 'constant', 'cg_s_start': 0.5},
     'forward': {'cg_schedule': 'constant', 'cg_s_start': 0.0},
     'drift': {'cg_schedule': 'linear', 'cg_s_start': 0.0, 'cg_s_end': 1.0, 'cg_t_start_s': 0.0,
               'cg_t_end_s': 300.0},
@@ -61,7 +62,10 @@ CG_MOTIONS: dict[str, dict[str, Any]] = {
 STUDY_DT_S = PlantSettings().dt_s
 #: Time of the c.g. event a recovery time is counted from (s): the store release, the end of
 #: the drift (the plant keeps changing until then).
-CG_EVENT_S = {'aft': 0.0, 'forward': 0.0, 'drift': 300.0, 'step': 100.0}
+CG_EVENT_S = {'aft': 0.0, 'mid': 0.0, 'forward': 0.0, 'drift': 300.0, 'step': 100.0}
+#: Command profiles of a case (cg_plant.reference): the square wave, the 3-2-1-1 repeated every
+#: period (1 s units) and the 0.1-3 rad/s logarithmic sweep over each period.
+CASE_PROFILES = ('square', 'multistep_3211', 'sweep')
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,8 @@ class Case:
     ----------
     law : key of ``cg_mrac.laws.LAWS``.
     gamma, epsilon : the law's adaptation gain and dead zone (see module docstring).
-    amplitude_rad : square-wave amplitude; period_s its period.
+    amplitude_rad : command amplitude; period_s its period.
+    profile : the command (``CASE_PROFILES``).
     cg : key of ``CG_MOTIONS``.
     noise : multiple of ``NOISE_STD``; seed : noise seed.
     duration_s : run length.
@@ -91,10 +96,14 @@ class Case:
     period_s: float = 20.0
     seed: int = 0
     extra: tuple = field(default_factory=tuple)
+    profile: str = 'square'
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
             raise ParameterError(f'unknown law {self.law!r}; expected one of {sorted(LAWS)}')
+        if self.profile not in CASE_PROFILES:
+            raise ParameterError(f'unknown command profile {self.profile!r}; expected one of '
+                                 f'{list(CASE_PROFILES)}')
         if self.cg not in CG_MOTIONS:
             raise ParameterError(f'unknown c.g. motion {self.cg!r}; expected one of '
                                  f'{sorted(CG_MOTIONS)}')
@@ -146,7 +155,7 @@ class Case:
                              noise_q_rad_s=noise * NOISE_STD[1], seed=self.seed)
 
     def _reference(self) -> ReferenceSettings:
-        return ReferenceSettings(profile='square', amplitude_rad=self.amplitude_rad,
+        return ReferenceSettings(profile=self.profile, amplitude_rad=self.amplitude_rad,
                                  period_s=self.period_s)
 
     def scenario(self) -> Scenario:

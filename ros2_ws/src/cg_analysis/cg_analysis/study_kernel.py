@@ -109,8 +109,8 @@ class _ChainTable(_PlantTable):
 
 
 def _chain_settings(scs: Sequence[Scenario], dt_s: float) -> dict[str, np.ndarray]:
-    """Per scenario: servo bandwidth (NaN: none), rate per sample, servo limit, D, f."""
-    out: dict[str, list] = {k: [] for k in ('bw', 'rate_step', 'slim', 'D', 'frac')}
+    """Per scenario: servo bandwidth (NaN: none), rate per sample, servo limit, D, f, delay on."""
+    out: dict[str, list] = {k: [] for k in ('bw', 'rate_step', 'slim', 'D', 'frac', 'on')}
     for sc in scs:
         plant = sc.plant
         D, f = delay_split(plant.input_delay_s, dt_s)
@@ -121,6 +121,7 @@ def _chain_settings(scs: Sequence[Scenario], dt_s: float) -> dict[str, np.ndarra
         out['slim'].append(plant.servo_limit_rad if servo else 0.0)
         out['D'].append(D)
         out['frac'].append(f)
+        out['on'].append(plant.input_delay_on_s if plant.input_delay_s > 0.0 else 0.0)
     return {k: np.array(v, dtype=np.int64 if k == 'D' else float) for k, v in out.items()}
 
 
@@ -292,8 +293,9 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         For each scenario, the batch index of the run it is compared with (-1: none).
     record : bool
         Also return the full histories (alpha, q, y_alpha, y_q, r, u_bl, u_ad, u, K_z0, K_z1,
-        K_r, K_i, e_norm, in_deadzone, projecting, deflection: the servo's at t_k, 0 without
-        one), each (B, n).
+        K_r, K_i, K_u, e_norm, in_deadzone, projecting, deflection: the servo's at t_k, 0
+        without one; a21_hat, a22_hat, b2_hat, change: the composite law's estimator; dead_zone,
+        e_dz, m: the dead-zone test), each (B, n).
     chunk_steps : int
         Steps per block of precomputed reference, c.g. and noise values.
     progress : callable, optional
@@ -345,6 +347,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     has_slim = slim > 0.0
     has_slim_any = bool(has_slim.any())
     rate_step, D_del = CH['rate_step'], CH['D']
+    delay_on = CH['on']
+    late_any = bool(np.any(delay_on > 0.0))
     n_hist = int(D_del.max()) + 2
     H = np.zeros((n_hist, B))  # ring buffer: the command of step k in row k % n_hist
     cols_B = np.arange(B)
@@ -398,7 +402,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     nom_i, bl_i = np.where(has_nom, nom, 0), np.where(has_bl, bli, 0)
     hist_names = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'K_z0', 'K_z1',
                   'K_r', 'K_i', 'K_u', 'e_norm', 'in_deadzone', 'projecting', 'deflection',
-                  'a21_hat', 'a22_hat', 'b2_hat', 'change', 'dead_zone', 'e_dz')
+                  'a21_hat', 'a22_hat', 'b2_hat', 'change', 'dead_zone', 'e_dz', 'm')
     hist = {k: np.zeros((B, n)) for k in hist_names} if record else {}
 
     on = laws.on
@@ -422,9 +426,12 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
             else:
                 R[:, members] = reference_values(ref, ks * dt_ns)[:, None]
         S = np.empty((nc, B), dtype=np.int64)
+        S0 = np.empty((nc, B), dtype=np.int64) if late_any else None
         for key, members in cg_groups.items():
             s_k = schedule_positions(scs[members[0]].plant, ks)
             S[:, members] = table.lookup(s_k, *(key[-1] or ()))[:, None]
+            if late_any:  # the rows before the delay begins (input_delay_on_s): no split
+                S0[:, members] = table.lookup(s_k, key[-1][0], 0.0)[:, None]
         if chain_any:  # (n rows, 23): each sample gathers its scenarios' rows in the loop
             P = table.table()
         else:
@@ -469,9 +476,15 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 if has_slim_any:
                     u = np.where(has_slim, np.minimum(np.maximum(u, -slim), slim), u)
                 H[k % n_hist] = u
-                x0, x1, dlt, _ = chain_step(P[S[j]].T, x0, x1, dlt,
-                                            H[(k - D_del) % n_hist, cols_B],
-                                            H[(k - D_del - 1) % n_hist, cols_B], rate_step)
+                u_cur = H[(k - D_del) % n_hist, cols_B]
+                u_old = H[(k - D_del - 1) % n_hist, cols_B]
+                rows = S[j]
+                if late_any:  # PitchPlant: before input_delay_on_s the command goes straight in
+                    before = k * dt_s < delay_on
+                    rows = np.where(before, S0[j], rows)
+                    u_cur = np.where(before, u, u_cur)
+                    u_old = np.where(before, u, u_old)
+                x0, x1, dlt, _ = chain_step(P[rows].T, x0, x1, dlt, u_cur, u_old, rate_step)
             else:
                 p = P[j]
                 x0, x1 = p[0] * x0 + p[1] * x1 + p[4] * u, p[2] * alpha + p[3] * x1 + p[5] * u
@@ -493,6 +506,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 hist['change'][:, k] = o.change
                 hist['dead_zone'][:, k] = np.where(on, o.dead_zone, 0.0)
                 hist['e_dz'][:, k] = o.e_dz
+                hist['m'][:, k] = o.m
             if (k + 1) % win == 0:
                 w = k // win
                 acc_kz[:, w, 0], acc_kz[:, w, 1], acc['K_r'][:, w], acc['K_i'][:, w], \

@@ -81,7 +81,8 @@ def case_metrics(res: BatchResult, i: int, b: int, case: Case,
     with np.errstate(divide='ignore', invalid='ignore'):
         red = rn_bl / rn_ad
     # gains
-    K = np.column_stack([res.K_z[i, :, 0], res.K_z[i, :, 1], res.K_r[i], res.K_i[i]])
+    K = np.column_stack([res.K_z[i, :, 0], res.K_z[i, :, 1], res.K_r[i], res.K_i[i],
+                         res.K_u[i]])
     W = K.shape[0]
     k_end = K[-1]
     k_q3 = K[max(0, int(round(0.75 * W)) - 1)]
@@ -89,7 +90,7 @@ def case_metrics(res: BatchResult, i: int, b: int, case: Case,
     cfg = case.mrac_settings()
     kz_n = float(np.hypot(k_end[0], k_end[1]))
     on_bound = (kz_n >= 0.98 * cfg.kz_max or abs(k_end[2]) >= 0.98 * cfg.kr_max
-                or abs(k_end[3]) >= 0.98 * cfg.ki_max)
+                or abs(k_end[3]) >= 0.98 * cfg.ki_max or abs(k_end[4]) >= 0.98 * cfg.ku_max)
     proj_last = float(res.n_proj[i, -1] / max(1, win))
     adapt_last = float(res.n_adapt[i, -1] / max(1, win))
     q = max(1, P // 4)
@@ -135,7 +136,7 @@ def case_metrics(res: BatchResult, i: int, b: int, case: Case,
         rms_vs_baseline_pct=100.0 * rms_vs_bl / amp if amp > 0 else math.nan,
         growth=growth, gain_drift=gain_drift,
         K_z_alpha=float(k_end[0]), K_z_alphadot=float(k_end[1]), K_r=float(k_end[2]),
-        K_i=float(k_end[3]), K_z_norm=kz_n, proj_frac_last=proj_last,
+        K_i=float(k_end[3]), K_u=float(k_end[4]), K_z_norm=kz_n, proj_frac_last=proj_last,
         adapt_frac_last=adapt_last,
         max_alpha_rad=float(res.max_alpha[i]), max_u_rad=float(res.max_u[i]),
         t_settled_s=t_settled,

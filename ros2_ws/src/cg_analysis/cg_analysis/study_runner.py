@@ -75,12 +75,14 @@ def run_case_batch(cases: Sequence[Case], thresholds: Thresholds = Thresholds(),
 
     refs = []
     for c in cases:
-        n = add(('nominal', c.amplitude_rad, c.period_s), c.nominal())
-        b = add(('baseline', c.amplitude_rad, c.period_s, c.cg, c.noise, c.seed), c.baseline())
+        n = add(('nominal', c.amplitude_rad, c.period_s, c.profile), c.nominal())
+        b = add(('baseline', c.amplitude_rad, c.period_s, c.profile, c.cg, c.noise, c.seed),
+                c.baseline())
         refs.append((n, b))
     first = len(scenarios)
     scenarios += [c.scenario() for c in cases]
-    nominal_index = [index[('nominal', sc.reference.amplitude_rad, sc.reference.period_s)]
+    nominal_index = [index[('nominal', sc.reference.amplitude_rad, sc.reference.period_s,
+                            sc.reference.profile)]
                      if i < first else refs[i - first][0] for i, sc in enumerate(scenarios)]
     baseline_index = [-1] * first + [b for _, b in refs]
     res = run_batch(scenarios, window_s=cases[0].period_s / 2, nominal_index=nominal_index,

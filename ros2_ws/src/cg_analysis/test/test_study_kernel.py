@@ -83,6 +83,8 @@ CHAINED = [
     BASE.replace(plant=dict(SERVO, input_delay_s=0.0137, servo_limit_rad=0.03), reference=BIG,
                  law='normalised_nominal', mrac={'gamma_n': 20.0, 'epsilon_n': 0.02}),
     BASE.replace(plant=dict(SERVO, **NOISE, seed=4, input_delay_s=0.05), law='composite'),
+    BASE.replace(plant={'input_delay_s': 0.0305, 'input_delay_on_s': 1.0}, law='composite'),
+    BASE.replace(plant=dict(SERVO, input_delay_s=0.02, input_delay_on_s=0.7), reference=BIG),
 ]
 
 
@@ -128,6 +130,11 @@ def test_batched_delay_and_servo_equal_one_at_a_time_exactly():
     assert np.max(rates[2]) == pytest.approx(R, rel=1e-12) and np.max(rates[3]) > 1.5 * R
     assert np.max(np.abs(h['deflection'][4])) == pytest.approx(0.03, rel=1e-3)
     assert not h['deflection'][[0, 1, 6]].any()
+    # a delay switched on at 1 s: the run without delay until then, another one after
+    free = run_batch([CHAINED[9].replace(plant={'input_delay_s': 0.0})], record=True,
+                     window_s=0.5).history['alpha'][0]
+    assert np.array_equal(h['alpha'][9][:1001], free[:1001])
+    assert np.max(np.abs(h['alpha'][9][1001:] - free[1001:])) > 1e-3
 
 
 def test_integral_gain_history_matches_the_law(mixed_batch):

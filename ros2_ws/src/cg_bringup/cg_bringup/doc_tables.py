@@ -73,6 +73,8 @@ FIELD_UNITS: dict[str, str] = {
     'alpha_true': 'rad', 'q_true': 'rad/s', 'cg_s': '0 fwd .. 1 aft', 'mrac_ok': '0/1',
     'r': 'rad', 'y_ref': 'rad', 'integral': 'rad s', 'K_alpha': '1', 'K_alphadot': 's',
     'K_r': '1', 'e_alpha': 'rad', 'e_alphadot': 'rad/s', 'e_norm': 'rad, rad/s',
+    'elevator': 'rad', 'e_dz': 'rad, rad/s', 'K_u': '1', 'a21_hat': '1/s^2', 'a22_hat': '1/s',
+    'b2_hat': '1/s^2', 'change': '0/1',
     'in_deadzone': '0/1', 'projecting': '0/1', 'gain_z': '1/(rad^2 s); normalised: 1/s',
     'gain_r': '1/(rad^2 s); normalised: 1/s', 'dead_zone': 'rad, rad/s', 'adapting': '0/1',
 }

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ['FIELDS', 'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS']
+__all__ = ['EARLIER_FIELDS', 'FIELDS', 'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS']
 
 
 @dataclass(frozen=True)
@@ -66,24 +66,36 @@ TOPICS: dict[str, tuple[str, str]] = {
 #: Topic -> the ``name`` entries of its JointState, in order.
 FIELDS: dict[str, tuple[str, ...]] = {
     '/plant/state': ('alpha', 'q'),
-    '/plant/applied': ('u', 'u_bl', 'u_ad', 'alpha_true', 'q_true', 'cg_s', 'mrac_ok'),
+    '/plant/applied': ('u', 'u_bl', 'u_ad', 'alpha_true', 'q_true', 'cg_s', 'mrac_ok',
+                       'elevator'),
     '/reference': ('r',),
     '/baseline/output': ('u_bl', 'y_ref', 'integral'),
     '/mrac/output': ('u_ad', 'K_alpha', 'K_alphadot', 'K_r', 'e_alpha', 'e_alphadot', 'e_norm',
-                     'in_deadzone', 'projecting', 'gain_z', 'gain_r', 'dead_zone', 'adapting'),
+                     'in_deadzone', 'projecting', 'gain_z', 'gain_r', 'dead_zone', 'adapting',
+                     'e_dz', 'K_u', 'a21_hat', 'a22_hat', 'b2_hat', 'change'),
+}
+#: The field lists before fields were appended (bags recorded then are read, the newer fields
+#: taken as 0): /plant/applied without ``elevator``, /mrac/output without ``e_dz`` .. ``change``.
+EARLIER_FIELDS: dict[str, tuple[tuple[str, ...], ...]] = {
+    '/plant/applied': (FIELDS['/plant/applied'][:7],),
+    '/mrac/output': (FIELDS['/mrac/output'][:13],),
 }
 # Units of the fields above (README table): alpha_true, q_true, alpha, q: rad, rad/s; r, u, u_bl,
-# u_ad, y_ref: rad; integral: rad s; K_*: dimensionless gains on [alpha, alpha_dot] and r;
-# e_alpha: rad, e_alphadot: rad/s; cg_s: 0 forward .. 1 aft; in_deadzone, projecting, adapting,
-# mrac_ok: 0/1 flags.
+# u_ad, y_ref, elevator: rad; integral: rad s; K_alpha, K_r, K_u: 1, K_alphadot: s (gains on
+# [alpha, alpha_dot], r and u_bl); e_alpha: rad, e_alphadot: rad/s; cg_s: 0 forward .. 1 aft;
+# in_deadzone, projecting, adapting, mrac_ok, change: 0/1 flags; a21_hat, b2_hat: 1/s^2,
+# a22_hat: 1/s (the composite law's estimate of the moment row; 0 for the other laws).
+# elevator: what an elevator position sensor reads at the end of the sample (the servo's
+# deflection, else the command u); the input-aware laws take it as u_{k-1}. e_dz: the error norm
+# the dead-zone test compares with dead_zone (|e|, or sqrt(e-bar^T P-bar e-bar) with
+# error_model integral, of the low-passed error when adapt_filter_tau_s > 0).
 # /mrac/output carries what the active law (cg_mrac.laws, MracOutput) applied at that sample, with
 # the same meaning for every law: gain_z, gain_r: the adaptation gains of the K_z and K_r updates
 # (gamma_z, gamma_r [1/(rad^2 s)]; for the normalised laws gamma_n [1/s], the rate then divided
 # by m^2; gain_r = 0 for the laws without K_r: alpha_only, integral and their normalised forms).
-# dead_zone: the level the dead-zone test compares |e| = e_norm with [rad, rad/s]: epsilon, or
-# epsilon_n m for the normalised laws (m of that sample), so in_deadzone = (e_norm <= dead_zone)
-# (up to the rounding of |e| / m <= epsilon_n; with adapt_filter_tau_s > 0 the test is on the
-# low-passed e, not the e_norm published). adapting: adaptation_enabled (0: gains frozen).
+# dead_zone: the level the dead-zone test compares e_dz with: epsilon, or epsilon_n m + floor for
+# the normalised laws (m of that sample), so in_deadzone = (e_dz <= dead_zone) (up to the rounding
+# of the relative test). adapting: adaptation_enabled (0: gains frozen).
 # Bags recorded before had gamma_z, gamma_r, epsilon (the paper law's settings whatever the law)
 # in those three places: cg_analysis.bag_run reads them as above for the un-normalised laws.
 

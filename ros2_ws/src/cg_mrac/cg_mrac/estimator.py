@@ -34,11 +34,12 @@ samples cannot move the estimate far; and the estimate is clipped to the c.g. en
 by ``estimate_margin`` of its span (the parameter projection of robust adaptive control, Ioannou
 & Sun 2012, section 4.11): an unmodelled delay cannot drag it to a model no c.g. has.
 
-**Noise.** Per sensor, the one-step prediction residual (force row: nominal; moment row: the
-estimate) is differenced once more (a slowly varying model error cancels), the median of three
-consecutive squares removes the isolated spikes a command edge leaves, and a running mean over
-``noise_window_s`` gives the variance (calibrated: 6 sigma^2 times MED3_GAIN for white noise).
-Without noise it is the residual of a smooth model error: below 1e-9 of the signal.
+**Noise.** Per sensor, the one-step prediction residual of the nominal (forward-c.g.) model is
+differenced twice more (a model error, smooth along the trajectory, cancels; white noise becomes
+its third difference), the median of five consecutive squares removes the short burst a command
+edge leaves (the model error steps with the elevator), and a running mean over
+``noise_window_s`` gives the variance (calibrated: 20 sigma^2 times MED5_GAIN for white noise).
+Without noise what remains is the second difference of a smooth model error.
 
 Everything is elementwise (``cg_mrac.elementwise``): floats for one scenario, arrays for a batch.
 """
@@ -54,11 +55,17 @@ from cg_plant.admire import pitch_model
 from cg_plant.plant import zoh
 import numpy as np
 
-__all__ = ['EstimatorConstants', 'MED3_GAIN', 'PitchEstimator', 'estimator_constants']
+__all__ = ['EstimatorConstants', 'MED5_GAIN', 'PRIOR_FLOOR', 'PRIOR_TIME_S', 'PitchEstimator', 'estimator_constants']
 
-#: E[median of 3 consecutive squared second differences of white noise] / (6 sigma^2):
-#: 0.883 (2 million samples; ``test_estimator.py`` checks the calibration).
-MED3_GAIN = 0.883
+#: The initial prior's weight (about one sample's worth of normalised information) and the time
+#: it fades over (s): the first samples after a start cannot move the estimate before the data
+#: determine it, data that fit the nominal row leave it exactly there, and without noise the
+#: estimate is soon the data's alone.
+PRIOR_FLOOR = 1.0
+PRIOR_TIME_S = 1.0
+#: E[median of 5 consecutive squared third differences of white noise] / (20 sigma^2): 0.767
+#: (4 million samples; test_estimator.py checks the estimate on white noise).
+MED5_GAIN = 0.767
 
 
 @dataclass(frozen=True)
@@ -75,6 +82,7 @@ class EstimatorConstants:
     lam_change: Any
     b_det: Any
     b_noise: Any
+    b_prior: float  # exp(-dt / PRIOR_TIME_S)
     g_t: Any   # noise gain of the filtered difference quotient of q (per sigma_q^2)
     g_p: Any   # noise gain of the filter (per sigma^2)
 
@@ -97,6 +105,7 @@ def estimator_constants(dt_s: float, svf_bandwidth_rad_s, forget_time_s, change_
         row1=(float(Ad[0, 0]), float(Ad[0, 1]), float(Bd[0, 0])), a_svf=a,
         lam=exp(-dt_s / forget_time_s), lam_change=exp(-dt_s / change_time_s),
         b_det=exp(-dt_s / change_window_s), b_noise=exp(-dt_s / noise_window_s),
+        b_prior=math.exp(-dt_s / PRIOR_TIME_S),
         g_t=(1.0 - a) * (1.0 - a) * 2.0 / (1.0 + a) / (dt_s * dt_s), g_p=(1.0 - a) / (1.0 + a))
 
 
@@ -125,20 +134,22 @@ class PitchEstimator:
             self.y_prev = [z(), z()]
             self.theta = [z(), z(), z()]  # the nominal row once the sample time is known
             self.nu_mean, self.nu_ms, self.t_ms, self.m2_mean = z(), z(), z(), z()
+            self.prior = z()
             self.change = z() > 0.0 if self.ops.batched else False
-            self.d_prev = [z(), z()]
-            self.sq1, self.sq2 = [z(), z()], [z(), z()]
+            self.d_prev, self.d1_prev = [z(), z()], [z(), z()]
+            self.sq = [(z(), z(), z(), z()), (z(), z(), z(), z())]
             self.noise_var = [z(), z()]
             self.noise_weight = z()
             self.sigma2 = [z(), z()]
             self._k = None
             return
         w = self.ops.where
-        for name in ('R', 'c', 'f', 'd_prev', 'sq1', 'sq2', 'noise_var', 'sigma2'):
+        for name in ('R', 'c', 'f', 'd_prev', 'd1_prev', 'noise_var', 'sigma2'):
             setattr(self, name, [w(mask, 0.0, v) for v in getattr(self, name)])
+        self.sq = [tuple(w(mask, 0.0, v) for v in four) for four in self.sq]
         if self._k is not None:
             self.theta = [w(mask, t0, v) for t0, v in zip(self._k.theta0, self.theta)]
-        for name in ('nu_mean', 'nu_ms', 't_ms', 'm2_mean', 'noise_weight'):
+        for name in ('nu_mean', 'nu_ms', 't_ms', 'm2_mean', 'noise_weight', 'prior'):
             setattr(self, name, w(mask, 0.0, getattr(self, name)))
         self.change = w(mask, False, self.change)
 
@@ -154,26 +165,30 @@ class PitchEstimator:
             self.started = True
             self._k = k
             self.theta = [z + t0 for z, t0 in zip(self.theta, k.theta0)]
+            self.prior = self.prior + PRIOR_FLOOR
             self.y_prev = [y0, y1]
             return
         self._k = k
         yp0, yp1 = self.y_prev
         th0, th1, th2 = self.theta
-        # noise: one-step residuals, differenced, median of three squares, running mean
+        # noise: one-step residuals of the nominal model, differenced twice (what a model error
+        # leaves is smooth), the median of five squares (an edge's burst is at most two samples)
         d11, d12, e1 = k.row1
+        n0, n1, n2 = k.theta0
         d_a = y0 - (d11 * yp0 + d12 * yp1 + e1 * u_prev)
-        d_q = y1 - (yp1 + dt_s * (th0 * yp0 + th1 * yp1 + th2 * u_prev))
+        d_q = y1 - (yp1 + dt_s * (n0 * yp0 + n1 * yp1 + n2 * u_prev))
         bn = k.b_noise
         self.noise_weight = bn * self.noise_weight + (1.0 - bn)
         for i, d in enumerate((d_a, d_q)):
-            dd = d - self.d_prev[i]
-            self.d_prev[i] = d
+            d1 = d - self.d_prev[i]
+            dd = d1 - self.d1_prev[i]
+            self.d_prev[i], self.d1_prev[i] = d, d1
+            s1, s2, s3, s4 = self.sq[i]
             sq = dd * dd
-            s1, s2 = self.sq1[i], self.sq2[i]
-            med = ops.maximum(ops.minimum(sq, s1), ops.minimum(ops.maximum(sq, s1), s2))
-            self.sq2[i], self.sq1[i] = s1, sq
+            self.sq[i] = (sq, s1, s2, s3)
+            med = _median5(sq, s1, s2, s3, s4, ops)
             self.noise_var[i] = bn * self.noise_var[i] + (1.0 - bn) * med
-            self.sigma2[i] = self.noise_var[i] / self.noise_weight / (6.0 * MED3_GAIN)
+            self.sigma2[i] = self.noise_var[i] / self.noise_weight / (20.0 * MED5_GAIN)
         # regression through the state-variable filter
         a = k.a_svf
         raw = ((y1 - yp1) / dt_s, yp0, yp1, u_prev, zeta[0], zeta[1], zeta[2])
@@ -204,7 +219,8 @@ class PitchEstimator:
             self.c[i] = lk * self.c[i] + zi * ft
         # ridge toward the nominal row, scaled by the regression noise (normalised)
         noise = (k.g_t * self.sigma2[1] + k.g_p * k.theta0[0] * k.theta0[0] * self.sigma2[0])
-        rho = prior_weight * noise / ops.maximum(self.m2_mean, m0 * m0)
+        self.prior = self.prior * k.b_prior
+        rho = self.prior + prior_weight * noise / ops.maximum(self.m2_mean, m0 * m0)
         D = k.inv_span2
         A = [R[0] + rho * D[0], R[1], R[2], R[3], R[4] + rho * D[1], R[5], R[6], R[7],
              R[8] + rho * D[2]]
@@ -232,3 +248,16 @@ def _solve3(A, b, ops: Ops):
     if det == 0.0:
         return math.nan, math.nan, math.nan
     return x0 / det, x1 / det, x2 / det
+
+
+def _median5(a, b, c, d, e, ops: Ops):
+    """The median of five, elementwise (a min / max network)."""
+    lo, hi = ops.minimum, ops.maximum
+    # order (a, b) and (d, e), drop the extremes of the pairs' winners / losers, then of three
+    a, b = lo(a, b), hi(a, b)
+    d, e = lo(d, e), hi(d, e)
+    # the smallest of a, d and the largest of b, e cannot be the median
+    a, d = lo(a, d), hi(a, d)  # a: min of all four -> drop
+    b, e = lo(b, e), hi(b, e)  # e: max of all four -> drop
+    # median of c, d, b (three left)
+    return hi(lo(c, d), lo(hi(c, d), b))

@@ -118,7 +118,6 @@ class LawCore:
         self._disc: dict[float, tuple] = {}
         self._loops: dict[float, tuple] = {}
         self._places: dict[float, Any] = {}
-        self._consts: dict[tuple, Any] = {}
         self._enabled = (np.ones(self.B, dtype=bool) if enabled is None
                          else np.asarray(enabled, dtype=bool)) if ops.batched else True
         d = design
@@ -131,6 +130,8 @@ class LawCore:
         self.k_i = DEFAULT_K_I
         self.set_settings(settings)
         self.reset()
+        #: How often a non-finite gain made the law start over (per scenario in a batch).
+        self.nonfinite_resets = np.zeros(self.B, dtype=np.int64) if ops.batched else 0
 
     # settings ---------------------------------------------------------------------------------
 
@@ -177,6 +178,7 @@ class LawCore:
                              for s in self.settings) and not cls.composite
         self._filt = {}
         self._noise_poles = {}
+        self._consts = {}
 
     # state ------------------------------------------------------------------------------------
 
@@ -213,6 +215,25 @@ class LawCore:
             self.estimator.reset(mask)
         self.adapt = self.adapt & ~mask
         self.any_adapt = bool(np.any(self.adapt))
+
+    def _guard_gains(self) -> None:
+        """A gain that is no longer finite starts the law's learning over (counted)."""
+        ok = self.ops.isfinite
+        good = (ok(self.K_z0) & ok(self.K_z1) & ok(self.K_r) & ok(self.K_i) & ok(self.K_u)
+                if self.ops.batched else
+                ok(self.K_z0) and ok(self.K_z1) and ok(self.K_r) and ok(self.K_i) and ok(self.K_u))
+        if self.ops.batched:
+            if good.all():
+                return
+            bad = ~good
+            for name in ('K_z0', 'K_z1', 'K_r', 'K_i', 'K_u'):
+                setattr(self, name, np.where(bad, 0.0, getattr(self, name)))
+            if self.estimator is not None:
+                self.estimator.reset(bad)
+            self.nonfinite_resets = self.nonfinite_resets + bad
+        elif not good:
+            self.reset_gains()
+            self.nonfinite_resets += 1
 
     # cached per sample time -------------------------------------------------------------------
 
@@ -253,12 +274,10 @@ class LawCore:
         return self._noise_poles[dt_s]
 
     def _constants(self, dt_s: float):
-        key = (dt_s,) + tuple(tuple(getattr(s, n) for s in self.settings)
-                              for n in _ESTIMATOR_FIELDS)
-        if key not in self._consts:
-            self._consts[key] = estimator_constants(dt_s, *(self.p[n] for n in _ESTIMATOR_FIELDS),
-                                                    exp=self.ops.exp)
-        return self._consts[key]
+        if dt_s not in self._consts:  # emptied by set_settings
+            self._consts[dt_s] = estimator_constants(
+                dt_s, *(self.p[n] for n in _ESTIMATOR_FIELDS), exp=self.ops.exp)
+        return self._consts[dt_s]
 
     def _placement(self, dt_s: float):
         if dt_s not in self._places:
@@ -419,6 +438,7 @@ class LawCore:
                     self.K_i = where(sel, ni, K_i)
                     proj = proj | pi if ops.batched else (proj or pi)
                 projecting = proj & sel if ops.batched else bool(proj and sel)
+                self._guard_gains()
         if composite:
             est_out, change = tuple(est.theta), est.change
         else:

@@ -333,8 +333,9 @@ class CompositeMrac(NormalisedMrac):
     uses_input = True
     nominal_reference = True
     composite = True
-    tuning = {'error_model': 'integral', 'gamma_n': 0.2, 'epsilon_n': 0.05,
-              'adapt_filter_tau_s': 0.03, 'noise_floor_k': 5.0, 'gamma_c': 1.0}
+    tuning = {'error_model': 'integral', 'gamma_n': 0.05, 'epsilon_n': 0.2,
+              'adapt_filter_tau_s': 0.03, 'noise_floor_k': 5.0, 'gamma_c': 1.0,
+              'forget_time_s': 200.0}
 
 
 #: Law name (the MRAC node's ``law`` parameter) -> class.

@@ -23,8 +23,9 @@ in every /mrac/output sample as ``gain_z``, ``gain_r``, ``dead_zone``, ``adaptin
 law's gains (``AdaptiveLaw.gain_names``: K_z and K_r, K_z and K_i, or K_z; the reply names them);
 ``~/set_adaptation`` (std_srvs/SetBool) sets ``adaptation_enabled``.
 
-An input-aware law (``uses_input``, e.g. ``normalised_nominal``) also needs u_{k-1}, the elevator
-the plant applied over the previous sample: the node subscribes /plant/applied and answers y_k
+An input-aware law (``uses_input``: ``normalised_nominal``, ``composite``) also needs u_{k-1}, the
+elevator of the previous sample (/plant/applied ``elevator``: the servo's deflection, else the
+command): the node subscribes /plant/applied and answers y_k
 once the applied record stamped t_{k-1} of its run is in (the plant publishes it right after
 y_k), so graph and ``simulate()`` give the same numbers. It waits only when it answered y_{k-1}
 itself (then that record is certain to come); otherwise (first state seen mid-run, a state
@@ -36,7 +37,7 @@ from __future__ import annotations
 from collections import deque
 
 from cg_common.controller_node import ControllerNode
-from cg_common.interfaces import NODE_NAMES
+from cg_common.interfaces import FIELDS, NODE_NAMES
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample
 from cg_common.ros_node import publisher_qos, run, subscriber_qos
 from cg_common.ros_params import SettingsParameters
@@ -50,6 +51,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 __all__ = ['MracNode', 'main']
+
+#: Where /plant/applied holds the elevator the input-aware laws take as u_prev (the servo's
+#: deflection, else the command).
+_ELEVATOR = FIELDS['/plant/applied'].index('elevator')
 
 
 class MracNode(ControllerNode):
@@ -96,7 +101,7 @@ class MracNode(ControllerNode):
             return
         if self.source.run_id is None or frame_id != self.source.run_id:
             return
-        self._applied[t_ns] = float(values[0])
+        self._applied[t_ns] = float(values[_ELEVATOR])
         if len(self._applied) > 64:  # only the newest few are ever needed
             for old in sorted(self._applied)[:-32]:
                 del self._applied[old]
@@ -133,7 +138,8 @@ class MracNode(ControllerNode):
         self.publish_output(self._pub, self._out.fill(t_ns, (
             out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
             float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
-            out.dead_zone, float(cfg.adaptation_enabled))))
+            out.dead_zone, float(cfg.adaptation_enabled), out.e_dz, out.K_u, *out.estimate,
+            float(out.change))))
 
     def on_new_run(self) -> None:
         """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
@@ -174,8 +180,10 @@ class MracNode(ControllerNode):
     def status_values(self) -> list[tuple[str, object]]:
         """Add the gains and the adaptation state to the status."""
         st = self.law.state
+        est = ([('K_u', st.K_u)] + list(zip(('a21_hat', 'a22_hat', 'b2_hat'), st.estimate))
+               if self.law.composite else [])
         return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
-                ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r)),
+                ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r))] + est + [
                 ('adaptation_enabled', self.law.settings.adaptation_enabled)] + (
                     [('u_prev_missing', self.u_prev_missing)] if self.law.uses_input else [])
 

@@ -110,6 +110,9 @@ class PitchPlant:
     input_delay_s : float, optional
         Pure delay of the command (s), >= 0: whole samples are a FIFO of past commands, a
         fraction of a sample splits the command over two samples (exact, ``cg_plant.actuator``).
+    input_delay_on_s : float, optional
+        Time (s) from which the delay acts; before it the command goes straight through (the
+        FIFO keeps filling, so at the switch the airframe gets the commands of tau ago).
 
     """
 
@@ -117,7 +120,8 @@ class PitchPlant:
                  noise_std=(0.0, 0.0), seed: int = 0, u_limit_rad: float | None = None, *,
                  servo_bandwidth_rad_s: float | None = None,
                  servo_rate_limit_rad_s: float | None = None,
-                 servo_limit_rad: float | None = None, input_delay_s: float = 0.0) -> None:
+                 servo_limit_rad: float | None = None, input_delay_s: float = 0.0,
+                 input_delay_on_s: float = 0.0) -> None:
         self.dt_s = check_scalar('dt_s', dt_s, lo=0.0, lo_open=True)
         self.schedule: CgSchedule = schedule if schedule is not None else ConstantCg(0.0)
         self._x0 = as_finite_array('x0', x0, (2,))
@@ -138,6 +142,8 @@ class PitchPlant:
         self.servo_limit_rad = servo_limit or None
         self.input_delay_s = check_scalar('input_delay_s', input_delay_s, lo=0.0)
         self.delay_steps, self.delay_frac = delay_split(self.input_delay_s, self.dt_s)
+        self.input_delay_on_s = check_scalar('input_delay_on_s', input_delay_on_s, lo=0.0)
+        self._undelayed_row = None
         #: True when the command goes through the delay / servo (``actuator.chain_step``).
         self.chained = self.servo_bandwidth_rad_s is not None or self.input_delay_s > 0.0
         self._rate_step = math.inf
@@ -191,7 +197,13 @@ class PitchPlant:
             self._cached_s = s
         return self._Ad, self._Bd
 
-    def _chain_row(self, s: float) -> np.ndarray:
+    def _chain_row(self, s: float, undelayed: bool = False) -> np.ndarray:
+        if undelayed:  # before input_delay_on_s: the same chain without the delay's split
+            if self._undelayed_row is None or self._undelayed_row[0] != s:
+                A, B = pitch_model(s)
+                self._undelayed_row = (s, chain_row(A, B, self.dt_s, self.servo_bandwidth_rad_s,
+                                                    0.0))
+            return self._undelayed_row[1]
         if s != self._cached_s:
             A, B = pitch_model(s)
             self._row = chain_row(A, B, self.dt_s, self.servo_bandwidth_rad_s, self.delay_frac)
@@ -207,8 +219,12 @@ class PitchPlant:
                 u = saturate(u, self.servo_limit_rad)
             hist = self._history
             hist.append(u)
-            x0, x1, d, _ = chain_step(self._chain_row(s), self.x[0], self.x[1], self.deflection,
-                                      hist[1], hist[0], self._rate_step)
+            if self.t_s < self.input_delay_on_s:  # the delay has not begun: no delay, no split
+                row, u_cur, u_old = self._chain_row(s, undelayed=True), u, u
+            else:
+                row, u_cur, u_old = self._chain_row(s), hist[1], hist[0]
+            x0, x1, d, _ = chain_step(row, self.x[0], self.x[1], self.deflection, u_cur, u_old,
+                                      self._rate_step)
             self.x = np.array([float(x0), float(x1)])
             self.deflection = float(d)
         else:

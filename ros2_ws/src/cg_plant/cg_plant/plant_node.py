@@ -383,7 +383,8 @@ class PlantNode(Node):
         t_ns, x = self.t_ns, self.plant.x
         applied = self.plant.step(u_bl + u_ad)
         record = self._applied.fill(
-            t_ns, (applied.u_applied, u_bl, u_ad, x[0], x[1], applied.s, float(mrac_ok)))
+            t_ns, (applied.u_applied, u_bl, u_ad, x[0], x[1], applied.s, float(mrac_ok),
+                   applied.elevator))
         if self.k >= self.n_steps:
             self._pub_applied.publish(record)
             self._finish(0, f'run complete: {self.n_steps} steps')

@@ -81,6 +81,10 @@ class PlantSettings:
                                    'samples are a FIFO, a fraction of dt_s is split over two '
                                    'samples (exact ZOH)', unit='s', lo=0.0, hi=1.0,
                                    read_only=True)
+    input_delay_on_s: float = setting(0.0, 'Time the input delay begins (0: from the start; '
+                                      'later: the delay appears in flight, e.g. once the '
+                                      'adaptive gains have converged)', unit='s', lo=0.0,
+                                      hi=1.0e6, read_only=True)
 
     def __post_init__(self) -> None:
         validate_settings(self)
@@ -112,4 +116,4 @@ class PlantSettings:
         return PitchPlant(self.dt_s, self.schedule(),
                           noise_std=(self.noise_alpha_rad, self.noise_q_rad_s), seed=self.seed,
                           u_limit_rad=self.u_limit_rad or None, input_delay_s=self.input_delay_s,
-                          **servo)
+                          input_delay_on_s=self.input_delay_on_s, **servo)

@@ -42,7 +42,9 @@ class SimResult:
     elevator; K_z (n, 2), K_r, e (n, 2), e_norm the MRAC quantities used at each sample
     (zeros when the MRAC is off); s the c.g. position. dead_zone: the level the law's dead-zone
     test compared |e| with at each sample (``MracOutput.dead_zone``, rad, rad/s: epsilon, or
-    epsilon_n m for a normalised law; zeros when the MRAC is off).
+    epsilon_n m for a normalised law; zeros when the MRAC is off). K_u, estimate (n, 3),
+    change: the composite law's gain on u_bl, its estimate (a21, a22, b2) and change flag
+    (zeros for the other laws).
     """
 
     t: np.ndarray
@@ -63,6 +65,15 @@ class SimResult:
     projecting: np.ndarray
     s: np.ndarray
     dead_zone: np.ndarray
+    K_u: np.ndarray | None = None
+    estimate: np.ndarray | None = None
+    change: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        self.K_u = np.zeros(n) if self.K_u is None else self.K_u
+        self.estimate = np.zeros((n, 3)) if self.estimate is None else self.estimate
+        self.change = np.zeros(n, dtype=bool) if self.change is None else self.change
 
     def __len__(self) -> int:
         return len(self.t)
@@ -80,12 +91,14 @@ def simulate(scenario: Scenario) -> SimResult:
     law = make_law(scenario.law, scenario.mrac) if scenario.mrac_enabled else None
     dt_s, dt_ns, n = scenario.plant.dt_s, scenario.plant.dt_ns, scenario.n_steps
     names = ('t', 'alpha', 'q', 'y_alpha', 'y_q', 'r', 'y_ref', 'u_bl', 'u_ad', 'u', 'K_r',
-             'e_norm', 's', 'dead_zone')
+             'e_norm', 's', 'dead_zone', 'K_u')
     cols = {name: np.zeros(n) for name in names}
     K_z = np.zeros((n, 2))
     e = np.zeros((n, 2))
     in_dz = np.zeros(n, dtype=bool)
     proj = np.zeros(n, dtype=bool)
+    estimate = np.zeros((n, 3))
+    change = np.zeros(n, dtype=bool)
     u_prev = 0.0  # the elevator applied over the previous sample (input-aware laws)
     for k in range(n):
         x = plant.x
@@ -98,10 +111,12 @@ def simulate(scenario: Scenario) -> SimResult:
             u_ad = ad.u_ad
             K_z[k], cols['K_r'][k], e[k], cols['e_norm'][k] = ad.K_z, ad.K_r, ad.e, ad.e_norm
             in_dz[k], proj[k], cols['dead_zone'][k] = ad.in_deadzone, ad.projecting, ad.dead_zone
+            cols['K_u'][k], estimate[k], change[k] = ad.K_u, ad.estimate, ad.change
         applied = plant.step(bl.u_bl + u_ad)
         u_prev = applied.elevator  # the surface sensor: the deflection behind a servo
         for name, value in (('t', k * dt_s), ('alpha', x[0]), ('q', x[1]), ('y_alpha', y[0]),
                             ('y_q', y[1]), ('r', r), ('y_ref', bl.y_ref), ('u_bl', bl.u_bl),
                             ('u_ad', u_ad), ('u', applied.u_applied), ('s', applied.s)):
             cols[name][k] = value
-    return SimResult(K_z=K_z, e=e, in_deadzone=in_dz, projecting=proj, **cols)
+    return SimResult(K_z=K_z, e=e, in_deadzone=in_dz, projecting=proj, estimate=estimate,
+                     change=change, **cols)
