@@ -1,4 +1,4 @@
-"""The main job end to end: two graph runs recorded, analysed, written to a run folder."""
+"""The main job end to end: three graph runs recorded, analysed, written to a run folder."""
 from __future__ import annotations
 
 import json
@@ -6,6 +6,7 @@ import json
 import pytest
 
 from cg_bringup.demo import main as demo_main
+from cg_mrac.laws import RECOMMENDED_LAW
 
 pytestmark = pytest.mark.graph
 
@@ -22,14 +23,17 @@ def test_demo_writes_the_run_folder(tmp_path, capsys):
     for name in ('figure2.png', 'figure3.png', 'comparison.png'):
         data = (run_dir / name).read_bytes()
         assert data.startswith(PNG) and len(data) > 20_000, name
-    for bag in ('adaptive', 'baseline'):
+    for bag in ('adaptive', 'recommended', 'baseline'):
         assert (run_dir / 'bags' / bag / 'metadata.yaml').is_file()
     summary = json.loads((run_dir / 'summary.json').read_text())
     # the lock-step graph is deterministic: the bags hold what the simulator computes
-    assert all(v <= 1e-9 for v in summary['max_abs_bag_minus_simulation'].values())
+    deviation = summary['max_abs_bag_minus_simulation']
+    assert set(deviation) == {'adaptive', 'recommended', 'baseline'}
+    assert all(v <= 1e-9 for v in deviation.values()), deviation
+    assert summary['recommended_law'] == RECOMMENDED_LAW
     metrics = json.loads((tmp_path / 'metrics.json').read_text())
     names = [r['name'] for r in metrics['runs']]
-    assert names == ['adaptive (graph)', 'baseline only (graph)']
-    assert metrics['runs'][0]['mrac_active'] and not metrics['runs'][1]['mrac_active']
-    assert '| metric | unit | adaptive (graph) | baseline only (graph) |' in \
-        (run_dir / 'metrics.md').read_text()
+    assert names == ['paper law (graph)', f'{RECOMMENDED_LAW} (graph)', 'baseline only (graph)']
+    assert [r['mrac_active'] for r in metrics['runs']] == [True, True, False]
+    assert (f'| metric | unit | paper law (graph) | {RECOMMENDED_LAW} (graph) | baseline only '
+            '(graph) |') in (run_dir / 'metrics.md').read_text()

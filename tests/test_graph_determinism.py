@@ -4,6 +4,8 @@ from __future__ import annotations
 import dataclasses
 
 from cg_bringup.supervisor import run_graph
+from cg_mrac.laws import make_law
+from cg_plant.reference import reference_value
 from cg_sim.scenario import SCENARIOS
 from cg_sim.simulator import simulate
 from graph_helpers import Probe, PROBE_NAME
@@ -75,3 +77,35 @@ def test_graph_with_the_input_aware_law_matches_simulate(tmp_path):
     other = simulate(scenario.replace(law='normalised', mrac=dataclasses.asdict(scenario.mrac)))
     assert np.max(np.abs(other.alpha - sim.alpha)) > 1e-6
     assert 'u_prev_missing' not in (tmp_path / 'mrac.log').read_text()
+
+
+@pytest.mark.timeout(900)
+def test_graph_with_the_composite_law_behind_the_servo_matches_simulate(tmp_path):
+    # The recommended law: its estimator reads the elevator of /plant/applied (the servo's
+    # deflection here, not the command), with noise, a store release and a live change of the
+    # estimator's state-variable filter: the graph must give simulate()'s trajectory.
+    scenario = SCENARIOS['fig3_aft'].replace(
+        law='composite', duration_s=6.0, reference={'period_s': 2.0},
+        plant={'noise_alpha_rad': 5e-4, 'noise_q_rad_s': 2e-3, 'seed': 5, 'servo_enabled': True,
+               'cg_schedule': 'step', 'cg_s_start': 0.0, 'cg_s_end': 1.0, 'cg_t_start_s': 3.0})
+    t_ns, alpha = _fly(scenario, tmp_path)
+    assert len(t_ns) == scenario.n_steps
+    sim = simulate(scenario)
+    assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
+    assert np.max(np.abs(sim.u_ad)) > 1e-4 and np.ptp(sim.estimate[:, 0]) > 1.0  # it learnt
+    # with the command instead of the deflection as u_prev the same run differs
+    assert np.max(np.abs(_fly_in_process_on_the_command(scenario) - sim.alpha)) > 1e-6
+    assert 'u_prev_missing' not in (tmp_path / 'mrac.log').read_text()
+
+
+def _fly_in_process_on_the_command(sc) -> np.ndarray:
+    """simulate() with the law given the servo's command, not its deflection, as u_prev."""
+    plant, ctrl, law = sc.plant.make_plant(), sc.baseline.make_controller(), make_law(sc.law,
+                                                                                   sc.mrac)
+    alpha, u_prev, dt = np.zeros(sc.n_steps), 0.0, sc.plant.dt_s
+    for k in range(sc.n_steps):
+        alpha[k] = plant.x[0]
+        y = plant.measure()
+        r = reference_value(sc.reference, k * sc.plant.dt_ns)
+        u_prev = plant.step(ctrl.step(y, r, dt).u_bl + law.step(y, r, dt, u_prev).u_ad).u_applied
+    return alpha

@@ -54,7 +54,7 @@ from cg_common.cli import OneLineParser
 from cg_common.errors import ParameterError
 from cg_common.settings import with_changes
 from cg_common.validation import check_scalar, float_from_text
-from cg_mrac.laws import law_settings, LAWS
+from cg_mrac.laws import law_settings, LAWS, RECOMMENDED_LAW
 from cg_mrac.settings import MracSettings
 from cg_plant.plant_settings import ADMIRE_SERVO
 import numpy as np
@@ -66,7 +66,7 @@ __all__ = ['HEADLINE_AMPLITUDES', 'HEADLINE_LAW', 'HEADLINE_SEEDS', 'HELD_OUT_CA
 #: The headline's command amplitudes (rad): 0.002 to 0.2 (100x).
 HEADLINE_AMPLITUDES = (0.002, 0.005, 0.02, 0.05, 0.1, 0.2)
 #: The recommended law: ``study headline`` runs it, with its own tuning, when given no law.
-HEADLINE_LAW = 'composite'
+HEADLINE_LAW = RECOMMENDED_LAW
 #: Noise seeds of every noisy headline case (the worst one is reported).
 HEADLINE_SEEDS = 20
 #: A c.g. drift or store release must be back within the bound this long after it (s).
@@ -288,7 +288,7 @@ def headline_cases(law: str = HEADLINE_LAW, gamma: float | None = None,
 
 
 def _targets(noise: float) -> float:
-    """The error reduction a constant-c.g. line needs: with noise or without."""
+    """Return the error reduction a constant-c.g. line needs, with noise or without."""
     return TARGET_NOISY if noise > 0.0 else TARGET_CLEAN
 
 
@@ -303,7 +303,7 @@ def _row_ok(r: dict[str, Any], target: float) -> bool:
 
 
 def _line(r: dict[str, Any]) -> str:
-    """The name of a headline line: the c.g. motion, and the command when not the square wave."""
+    """Return the name of a headline line: the c.g. motion, or the held-out case."""
     label = r['cg']
     for name, cg, profile, period, _ in HELD_OUT_CASES:
         if (cg, profile, period) == (r['cg'], r['profile'], r['period_s']):

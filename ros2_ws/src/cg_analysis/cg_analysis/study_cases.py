@@ -42,8 +42,8 @@ from cg_plant.reference import ReferenceSettings
 from cg_sim.scenario import Scenario
 import numpy as np
 
-__all__ = ['CASE_PROFILES', 'CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'STUDY_DT_S', 'Case', 'grid_cases',
-           'sample_cases', 'unique']
+__all__ = ['CASE_PROFILES', 'CG_EVENT_S', 'CG_MOTIONS', 'NOISE_STD', 'STUDY_DT_S', 'Case',
+           'grid_cases', 'sample_cases', 'unique']
 
 #: Sensor noise std (alpha rad, q rad/s) at noise level 1; a case's ``noise`` multiplies it.
 NOISE_STD = (0.0005, 0.002)

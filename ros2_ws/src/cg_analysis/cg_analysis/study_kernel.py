@@ -13,19 +13,21 @@
 # limitations under the License.
 
 """
-Batched closed-loop kernel: many scenarios advanced per numpy step, same maths as the nodes.
+Batched closed-loop kernel: many scenarios advanced per numpy step, with the nodes' own code.
 
 ``run_batch(scenarios)`` runs the per-sample sequence of ``cg_sim.simulator.simulate`` (sense,
 reference, baseline step, MRAC step, plant step) for B scenarios at once, each array holding one
-entry per scenario. The law arithmetic mirrors ``cg_mrac.laws.AdaptiveLaw.step`` operation by
-operation and the structure of each law (masks, normalisation, gains) is read from the law
-classes themselves, so a batched run equals the one-at-a-time run to rounding
-(cg_analysis/test/test_study_kernel.py holds them equal to 1e-12).
+entry per scenario. The MRAC step is ``cg_mrac.law_core.LawCore`` itself on arrays (one core per
+law and error model in the batch), the reference and the c.g. schedule are
+``cg_plant.reference.reference_values`` and the schedules' ``positions``, and the baseline and
+plant steps are written with the same elementwise arithmetic as ``BaselineController.step`` and
+``PitchPlant.step``: a batched run equals the one-at-a-time run exactly
+(cg_analysis/test/test_study_kernel.py compares every history bit for bit).
 
 The plant's optional input delay and elevator servo (``cg_plant.actuator``) are advanced with
 the plant's own ``actuator.chain_step`` on arrays: a ring buffer of past commands per scenario
 (its own whole-sample delay D) and one matrix row per (c.g. position, servo, delay fraction).
-A batch where neither is on takes the plain ZOH path, operation by operation as before.
+A batch where neither is on takes the plain ZOH path.
 
 Instead of full time histories the kernel accumulates per-window statistics (sums of squared
 differences to a nominal and a baseline run of the same batch, model-following error, dead-zone

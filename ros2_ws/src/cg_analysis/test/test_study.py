@@ -21,7 +21,8 @@ import sys
 import time
 
 from cg_analysis.metrics import rms_difference_last_period
-from cg_analysis.study import headline_verdict, main as study_main
+from cg_analysis.study import (headline_cases, headline_verdict, HELD_OUT_CASES,
+                               main as study_main)
 from cg_analysis.study_cases import Case, grid_cases, sample_cases
 from cg_analysis.study_kernel import BatchResult
 from cg_analysis.study_metrics import case_metrics, STATUSES, Thresholds
@@ -172,16 +173,45 @@ def test_dask_local_cluster_gives_the_local_results(tmp_path):
         assert a['rms_end'] == b['rms_end'] and a['status'] == b['status']
 
 
-def test_headline_verdict_requires_every_line():
-    good = {'cg': 'aft', 'noise': 0.0, 'amplitude_rad': 0.002, 'status': 'converged',
-            'reduction_200': 6.0, 'reduction_end': 6.0, 'rms_vs_baseline_pct': 50.0,
-            'recovery_s': 0.0}
-    fwd = dict(good, cg='forward', rms_vs_baseline_pct=0.5, status='converged')
-    table, ok = headline_verdict([good, fwd])
-    assert ok and table.count('| yes |') == 2
-    _, ok = headline_verdict([good, dict(fwd, rms_vs_baseline_pct=1.5)])
-    assert not ok
-    _, ok = headline_verdict([dict(good, status='drifting'), fwd])
-    assert not ok
-    _, ok = headline_verdict([dict(good, cg='step', recovery_s=math.inf), fwd])
-    assert not ok
+def _row(**kw):
+    row = {'cg': 'aft', 'noise': 0.0, 'amplitude_rad': 0.002, 'status': 'converged',
+           'reduction_200': 30.0, 'reduction_end': 30.0, 'rms_vs_baseline_pct': 50.0,
+           'recovery_s': 0.0, 'seed': 0, 'profile': 'square', 'period_s': 20.0}
+    row.update(kw)
+    return row
+
+
+def test_headline_verdict_requires_every_held_out_line():
+    good = _row()
+    fwd = _row(cg='forward', rms_vs_baseline_pct=0.0001)
+    noisy = _row(noise=1.0, seed=1000, reduction_200=11.0, reduction_end=11.0)
+    table, ok = headline_verdict([good, fwd, noisy])
+    assert ok and 'Held-out seeds' in table and 'Tuning set' in table
+    # the targets: 27 x without noise, 10 x with it; forward 0.000 % without noise, 1 % with it
+    assert not headline_verdict([_row(reduction_200=26.0), fwd, noisy])[1]
+    assert not headline_verdict([good, fwd, dict(noisy, reduction_end=9.0)])[1]
+    assert not headline_verdict([good, _row(cg='forward', rms_vs_baseline_pct=0.001)])[1]
+    assert headline_verdict([good, _row(cg='forward', noise=1.0, seed=1000,
+                                        rms_vs_baseline_pct=0.9)])[1]
+    assert not headline_verdict([dict(good, status='drifting'), fwd])[1]
+    assert not headline_verdict([_row(cg='step', recovery_s=math.inf), fwd])[1]
+    # a tuning seed (below the held-out range) that fails does not decide the verdict
+    table, ok = headline_verdict([good, fwd, noisy, dict(noisy, seed=3, reduction_200=2.0)])
+    assert ok and '| NO |' in table
+    # nor does a held-out case: it is reported beside the target lines
+    table, ok = headline_verdict([good, fwd, _row(cg='mid', noise=1.0, seed=1000,
+                                                  reduction_200=2.0, reduction_end=2.0)])
+    assert ok and 'mid c.g. 0.5' in table
+
+
+def test_headline_cases_keep_the_held_out_seeds_apart():
+    cases = headline_cases(amplitudes=(0.05,), long_s=100.0, seeds=3)
+    noisy = [c for c in cases if c.noise > 0]
+    assert {c.seed for c in noisy if c.cg in ('aft', 'forward', 'drift', 'step')} == {
+        0, 1, 2, 1000, 1001, 1002}
+    held_cases = {(c.cg, c.profile, c.period_s) for c in cases} - {
+        (cg, 'square', 20.0) for cg in ('aft', 'forward', 'drift', 'step')}
+    assert len(held_cases) == len(HELD_OUT_CASES)
+    assert all(c.seed >= 1000 for c in noisy if (c.cg, c.profile, c.period_s) in held_cases)
+    with pytest.raises(ParameterError, match='overlap'):
+        headline_cases(seeds=3, held_out_seed=2)

@@ -15,7 +15,6 @@
 """The batched study kernel against one-at-a-time simulation (the nodes' step functions)."""
 from cg_analysis.study_kernel import run_batch, schedule_positions
 from cg_plant.plant_settings import PlantSettings
-from cg_plant.reference import reference_value, reference_values, ReferenceSettings
 from cg_sim.scenario import get_scenario
 from cg_sim.simulator import simulate
 import numpy as np
@@ -203,17 +202,8 @@ def test_unstable_runs_are_frozen_not_overflowing():
     assert res.max_alpha[1] == np.inf and np.isfinite(res.max_alpha[0])
 
 
-def test_vectorised_reference_and_schedule_match_the_scalar_ones():
+def test_the_schedule_positions_are_the_plants():
     k = np.arange(0, 40000, 7)
-    for ref in (ReferenceSettings(profile='square', amplitude_rad=-0.03, period_s=3.3,
-                                  t_start_s=1.1),
-                ReferenceSettings(profile='doublet', period_s=2.0, t_start_s=0.5),
-                ReferenceSettings(profile='step', t_start_s=0.25),
-                ReferenceSettings(profile='sequence', sequence=(1.5, -0.1)),
-                ReferenceSettings(profile='multistep_3211', unit_s=0.7, period_s=9.0),
-                ReferenceSettings(profile='sweep', period_s=13.0, amplitude_rad=0.02)):
-        vec = reference_values(ref, k * 1_000_000)
-        assert vec.tolist() == [reference_value(ref, kk * 1_000_000) for kk in k]
     for ps in (PlantSettings(cg_schedule='linear', cg_s_start=0.2, cg_s_end=0.9,
                              cg_t_start_s=3.0, cg_t_end_s=31.0),
                PlantSettings(cg_schedule='step', cg_t_start_s=10.0),

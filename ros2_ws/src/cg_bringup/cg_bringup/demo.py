@@ -16,11 +16,12 @@
 The main job: fly the aft-c.g. scenario through the node graph with and without adaptation.
 
 ``./run.sh demo`` (``python -m cg_bringup.demo``) starts the graph through the pip-path
-supervisor twice (fig3_aft: c.g. aft, square-wave command +/-0.05 rad, period 20 s, 200 s),
-once with the MRAC and once with the baseline alone, records both runs as rosbag2 MCAP bags,
-analyses them (metrics table, the paper's Figures 2 and 3, a side-by-side comparison) and checks
-that the bags hold exactly what the in-process simulator computes for the same scenario. All of
-it lands in ``runs/<timestamp>/``; the paths are printed at the end.
+supervisor three times (fig3_aft: c.g. aft, square-wave command +/-0.05 rad, period 20 s,
+200 s): with the paper's MRAC, with the recommended law (``cg_mrac.laws.RECOMMENDED_LAW``, its
+own tuning) and with the baseline alone. It records the runs as rosbag2 MCAP bags, analyses
+them (metrics table, the paper's Figures 2 and 3, the paper law and the recommended law side by
+side) and checks that the bags hold exactly what the in-process simulator computes for the same
+scenarios. All of it lands in ``runs/<timestamp>/``; the paths are printed at the end.
 
 The default sample time is 10 ms (a usual flight-control rate): the lock-step graph runs a few
 hundred steps per second on a small machine, so 200 s at 1 ms would take about 10 minutes per
@@ -39,6 +40,7 @@ import time
 from cg_analysis.analyse import analyse, load_runs
 from cg_analysis.metrics import as_json, metrics_table, RunMetrics
 from cg_bringup.supervisor import run_graph
+from cg_mrac.laws import RECOMMENDED_LAW
 from cg_sim.scenario import get_scenario, Scenario
 from cg_sim.simulator import simulate
 import numpy as np
@@ -75,7 +77,8 @@ def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | 
         run_dir = run_dir.with_name(run_dir.name + '-1')
     run_dir.mkdir(parents=True)
     base = _scenario(dt_s, duration_s)
-    cases = {'adaptive': base, 'baseline': base.replace(mrac_enabled=False)}
+    cases = {'adaptive': base, 'recommended': base.replace(law=RECOMMENDED_LAW),
+             'baseline': base.replace(mrac_enabled=False)}
     bags, wall = {}, {}
     for name, sc in cases.items():
         bags[name] = run_dir / 'bags' / name
@@ -89,8 +92,9 @@ def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | 
             raise RuntimeError(f'the {name} run ended with exit code {code}; logs in '
                                f'{run_dir / "logs" / name}')
         print(f'demo: {name} run done in {wall[name]:.1f} s wall', flush=True)
-    runs = load_runs([bags['adaptive'], bags['baseline']],
-                     labels=['adaptive (graph)', 'baseline only (graph)'])
+    runs = load_runs([bags['adaptive'], bags['recommended'], bags['baseline']],
+                     labels=['paper law (graph)', f'{RECOMMENDED_LAW} (graph)',
+                             'baseline only (graph)'])
     analysis = analyse(runs, run_dir)
     deviation = {name: compare_with_simulation(run.result, cases[name])
                  for name, run in zip(cases, runs)}
@@ -99,13 +103,18 @@ def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | 
             analysis.notices.append(
                 f'the {name} bag holds {len(run.result.t)} of {cases[name].n_steps} samples: '
                 f'the recording is incomplete (see {run_dir / "logs" / name})')
-    ad, bl = analysis.metrics
-    ratio = (bl.rms_alpha_minus_nominal_last_period / ad.rms_alpha_minus_nominal_last_period
-             if ad.rms_alpha_minus_nominal_last_period > 0 else float('inf'))
+    ad, rec, bl = analysis.metrics
+
+    def reduction(m: RunMetrics) -> float:
+        worst = m.rms_alpha_minus_nominal_last_period
+        return bl.rms_alpha_minus_nominal_last_period / worst if worst > 0 else float('inf')
+
     summary = {'scenario': base.name, 'dt_s': base.plant.dt_s, 'duration_s': base.duration_s,
                'wall_s': wall, 'bags': {k: str(v) for k, v in bags.items()},
                'max_abs_bag_minus_simulation': deviation,
-               'error_reduction_last_period': ratio, 'paper_requirement': '>= 5',
+               'error_reduction_last_period': reduction(ad), 'paper_requirement': '>= 5',
+               'recommended_law': RECOMMENDED_LAW,
+               'recommended_error_reduction_last_period': reduction(rec),
                'notices': analysis.notices}
     (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     return run_dir, analysis.metrics, summary
@@ -138,11 +147,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f'notice: {notice}')
     dev = summary['max_abs_bag_minus_simulation']
     ratio = summary['error_reduction_last_period']
-    print(f'error reduction RMS(alpha - nominal), last period: {ratio:.2f}x (paper: >= 5)')
+    print(f'error reduction RMS(alpha - nominal), last period: paper law {ratio:.2f}x (paper: '
+          f">= 5), {summary['recommended_law']} "
+          f"{summary['recommended_error_reduction_last_period']:.2f}x")
     print('bags vs in-process simulation, max abs difference: '
           + ', '.join(f'{k} {v:.1e}' for k, v in dev.items()))
-    print(f'demo: total {time.monotonic() - t0:.0f} s; results in {run_dir}/ '
-          '(metrics.md, metrics.json, figure2.png, figure3.png, comparison.png, bags/, logs/)')
+    print(f'demo: total {time.monotonic() - t0:.0f} s; results in {run_dir}/ (metrics.md, '
+          'metrics.json, figure2.png, figure3.png (paper law), comparison.png (paper law and '
+          f'{RECOMMENDED_LAW}), bags/, logs/)')
     ok = all(v <= 1e-9 for v in dev.values())
     return 0 if ok else 1
 

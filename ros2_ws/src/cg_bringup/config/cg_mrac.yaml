@@ -19,6 +19,7 @@ plant:
     servo_rate_limit_rad_s: 2.6179938779914944
     servo_limit_rad: 0.5235987755982988
     input_delay_s: 0.0
+    input_delay_on_s: 0.0
     mode: lockstep
     rate_hz: 0.0
     duration_s: 200.0
@@ -68,6 +69,17 @@ mrac:
     modification: none
     sigma: 0.0
     adapt_filter_tau_s: 0.0
+    error_model: paper
+    gamma_c: 1.0
+    ku_max: 1.0
+    svf_bandwidth_rad_s: 10.0
+    forget_time_s: 60.0
+    change_time_s: 1.0
+    change_window_s: 3.0
+    change_threshold: 0.15
+    model_tolerance: 0.02
+    prior_weight: 30.0
+    estimate_margin: 0.5
     law: paper
     dt_s: 0.001
     newest_state_only: false
@@ -85,6 +97,9 @@ reference:
     sequence:
     - 0.0
     - 0.0
+    unit_s: 1.0
+    sweep_low_rad_s: 0.1
+    sweep_high_rad_s: 3.0
     ahead_samples: 1
     dt_s: 0.001
     run_id: ''

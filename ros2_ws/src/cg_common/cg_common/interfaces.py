@@ -25,7 +25,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ['EARLIER_FIELDS', 'FIELDS', 'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS']
+__all__ = [
+    'EARLIER_FIELDS', 'FIELDS', 'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS',
+    'TOPICS',
+]
 
 
 @dataclass(frozen=True)

@@ -64,5 +64,5 @@ SCALAR = Ops(batched=False, sqrt=math.sqrt, fabs=abs, maximum=max, minimum=min,
              where=lambda c, a, b: a if c else b, anywhere=bool, isfinite=math.isfinite,
              exp=math.exp)
 ARRAY = Ops(batched=True, sqrt=np.sqrt, fabs=np.abs, maximum=np.maximum, minimum=np.minimum,
-            where=np.where, anywhere=lambda c: bool(np.any(c)), isfinite=np.isfinite,
+            where=np.where, anywhere=lambda c: bool(c.any()), isfinite=np.isfinite,
             exp=_exp_each)

@@ -55,7 +55,10 @@ from cg_plant.admire import pitch_model
 from cg_plant.plant import zoh
 import numpy as np
 
-__all__ = ['EstimatorConstants', 'MED5_GAIN', 'PRIOR_FLOOR', 'PRIOR_TIME_S', 'PitchEstimator', 'estimator_constants']
+__all__ = [
+    'EstimatorConstants', 'MED5_GAIN', 'PRIOR_FLOOR', 'PRIOR_TIME_S', 'PitchEstimator',
+    'estimator_constants',
+]
 
 #: The initial prior's weight (about one sample's worth of normalised information) and the time
 #: it fades over (s): the first samples after a start cannot move the estimate before the data
@@ -251,7 +254,7 @@ def _solve3(A, b, ops: Ops):
 
 
 def _median5(a, b, c, d, e, ops: Ops):
-    """The median of five, elementwise (a min / max network)."""
+    """Return the median of five, elementwise (a min / max network)."""
     lo, hi = ops.minimum, ops.maximum
     # order (a, b) and (d, e), drop the extremes of the pairs' winners / losers, then of three
     a, b = lo(a, b), hi(a, b)

@@ -217,7 +217,7 @@ class LawCore:
         self.any_adapt = bool(np.any(self.adapt))
 
     def _guard_gains(self) -> None:
-        """A gain that is no longer finite starts the law's learning over (counted)."""
+        """Start the learning over where a gain is no longer finite (counted)."""
         ok = self.ops.isfinite
         good = (ok(self.K_z0) & ok(self.K_z1) & ok(self.K_r) & ok(self.K_i) & ok(self.K_u)
                 if self.ops.batched else

@@ -53,10 +53,12 @@ from cg_mrac.law_core import LawCore
 from cg_mrac.settings import MracSettings
 import numpy as np
 
-__all__ = ['LAWS', 'AdaptiveLaw', 'AlphaOnlyMrac', 'CompositeMrac', 'IntegralMrac',
-           'MracNodeSettings', 'MracOutput', 'MracState', 'NormalisedAlphaOnlyMrac',
-           'NormalisedIntegralMrac', 'NormalisedMrac', 'NormalisedNominalMrac', 'PaperMrac',
-           'law_settings', 'make_law']
+__all__ = [
+    'LAWS', 'RECOMMENDED_LAW', 'AdaptiveLaw', 'AlphaOnlyMrac', 'CompositeMrac', 'IntegralMrac',
+    'MracNodeSettings', 'MracOutput', 'MracState', 'NormalisedAlphaOnlyMrac',
+    'NormalisedIntegralMrac', 'NormalisedMrac', 'NormalisedNominalMrac', 'PaperMrac',
+    'law_settings', 'make_law',
+]
 
 
 @dataclass(frozen=True)
@@ -337,6 +339,9 @@ class CompositeMrac(NormalisedMrac):
               'adapt_filter_tau_s': 0.03, 'noise_floor_k': 5.0, 'gamma_c': 1.0,
               'forget_time_s': 200.0}
 
+
+#: The law docs/robustness-study.md recommends (``study headline``'s default; the demo flies it).
+RECOMMENDED_LAW = 'composite'
 
 #: Law name (the MRAC node's ``law`` parameter) -> class.
 LAWS: dict[str, type[AdaptiveLaw]] = {cls.name: cls for cls in (

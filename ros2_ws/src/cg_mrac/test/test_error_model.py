@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The Lyapunov design against the loop that flies: is u_ad -> adaptation signal SPR?
+Check the Lyapunov design against the loop that flies: is u_ad -> s SPR.
 
 A Lyapunov law adapting on s = e^T P B has V_dot = -1/2 e^T Q e in the matched case only if the
 transfer H(s) from u_ad to s in the real error system is strictly positive real (the
@@ -24,7 +24,7 @@ read from the law object itself (its P, or P-bar for error_model integral). The 
 ignores the baseline integral and is not SPR (the 'paper' rows); the integrator-aware one is.
 """
 from cg_baseline.design import DEFAULT_K_I, design_baseline
-from cg_mrac.laws import LAWS, law_settings, make_law
+from cg_mrac.laws import law_settings, LAWS, make_law
 from cg_plant.admire import A_FWD, B_FWD
 import numpy as np
 import pytest
@@ -32,11 +32,17 @@ import pytest
 W = np.geomspace(1e-3, 1e3, 6001)  # rad/s
 
 
-def _true_loop():
-    """(A, B) of [alpha, q, I] around the nominal, input u_ad, from the plant and the baseline."""
+def _true_loop(force_row: bool = True):
+    """
+    Return (A, B, K) of [alpha, q, I] around the nominal, input u_ad (plant + baseline).
+
+    ``force_row=False`` zeroes B's force row, as the design model does.
+    """
     bl = design_baseline()
     A0 = np.array(A_FWD, dtype=float)
     b = np.array(B_FWD, dtype=float)[:, 0]
+    if not force_row:
+        b = np.array([0.0, b[1]])
     K = bl.K[0]
     A = np.zeros((3, 3))
     A[:2, :2] = A0 - np.outer(b, K)
@@ -70,9 +76,10 @@ def _signal(name: str, error_model: str):
     return C * core.sgn, w[1] * d2 * core.sgn
 
 
-def min_real_part(name: str, error_model: str) -> tuple[float, float, float]:
-    """(min over W of Re H(jw), where, lim w^2 Re H for the strictly proper part)."""
-    A, B, _ = _true_loop()
+def min_real_part(name: str, error_model: str,
+                  force_row: bool = True) -> tuple[float, float, float]:
+    """Return (min over W of Re H(jw), where, lim w^2 Re H of the strictly proper part)."""
+    A, B, _ = _true_loop(force_row)
     C, D = _signal(name, error_model)
     re = np.array([(C @ np.linalg.solve(1j * w * np.eye(3) - A, B)).real + D for w in W])
     i = int(np.argmin(re))
@@ -94,7 +101,12 @@ def test_the_2_state_design_is_not_spr_in_the_loop_with_the_integral(name):
 
 
 def test_the_numbers_the_docs_quote():
+    # docs/adaptive-laws.md, SPR table: the design model's loop, then the loop that flies
+    lo, w, _ = min_real_part('paper', 'paper', force_row=False)
+    assert lo == pytest.approx(-0.194, abs=5e-4) and w == pytest.approx(0.56, abs=0.01)
     lo, w, _ = min_real_part('paper', 'paper')
-    assert lo == pytest.approx(-0.1937, abs=5e-4) and w == pytest.approx(0.557, abs=0.01)
+    assert lo == pytest.approx(-0.127, abs=5e-4) and w == pytest.approx(0.50, abs=0.01)
+    lo, w, _ = min_real_part('normalised_nominal', 'paper')
+    assert lo == pytest.approx(-0.191, abs=5e-4) and w == pytest.approx(0.56, abs=0.01)
     lo, w, _ = min_real_part('composite', 'integral')
     assert lo > 0.0
