@@ -32,6 +32,15 @@ Wire format: plain CDR (XCDR1), little endian, encapsulation header ``00 01 00 0
 relative to the end of that header, as rmw_fastrtps_cpp writes it. ``decode`` parses any
 well-formed JointState (big-endian too, a frame_id, non-empty velocity/effort are read past),
 and ignores the padding bytes, which Fast CDR does not zero.
+
+Bounded cost per message: a node must not spend on a sample more than the sample can be worth.
+A topic's named vector has a known largest size (``max_sample_size``: its names, a frame_id of
+at most ``MAX_FRAME_ID`` bytes, velocity and effort as long as position at most), so a codec
+rejects a bigger message from its length alone, and a reader that knows how many names to
+expect rejects another count from the CDR sequence header, before any string is decoded or any
+array copied. The stamp and frame_id are still read (a fixed, small cost), so the node can tell
+a neighbour's message from a bad one of its own run. Error texts are capped in length
+(``shown_names``).
 """
 from __future__ import annotations
 
@@ -41,14 +50,19 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ['MessageError', 'PositionReader', 'VectorCodec', 'decode_joint_state',
-           'decode_sample', 'encode_joint_state', 'encode_time_message', 'read_frame_id',
-           'read_stamp']
+__all__ = ['MAX_FRAME_ID', 'MessageError', 'PositionReader', 'VectorCodec', 'decode_joint_state',
+           'decode_sample', 'encode_joint_state', 'encode_time_message', 'max_sample_size',
+           'read_frame_id', 'read_stamp', 'shown_names']
 
 _NS = 1_000_000_000
 _ENCAPSULATION_LE = b'\x00\x01\x00\x00'  # CDR_LE
 _ENCAPSULATION_BE = b'\x00\x00\x00\x00'  # CDR_BE
 _HEADER = 4  # encapsulation bytes; CDR alignment counts from here
+#: The longest header.frame_id read, in bytes with its NUL (a run id takes 13): a longer one is no
+#: graph's, and reading it could cost as much as the message.
+MAX_FRAME_ID = 256
+#: How many names an error text lists, and how many characters of each.
+_SHOWN_NAMES, _SHOWN_CHARS = 8, 32
 
 
 class MessageError(ValueError):
@@ -65,6 +79,29 @@ class MessageError(ValueError):
         super().__init__(message)
         self.t_ns = t_ns
         self.frame_id = frame_id
+
+
+def shown_names(names: Sequence[bytes | str]) -> str:
+    """Return ``names`` as a list for an error text: at most 8 of them, 32 characters each."""
+    def one(name: bytes | str) -> str:
+        text = name.decode('utf-8', 'replace') if isinstance(name, bytes) else name
+        return repr(text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS] + '...')
+    head = ', '.join(one(n) for n in names[:_SHOWN_NAMES])
+    more = f', ... ({len(names)} in all)' if len(names) > _SHOWN_NAMES else ''
+    return f'[{head}{more}]'
+
+
+def max_sample_size(names: Sequence[str]) -> int:
+    """
+    Return the largest CDR size (bytes) of a well-formed JointState named vector of ``names``.
+
+    Its names and positions, a frame_id of at most ``MAX_FRAME_ID`` bytes, velocity and effort
+    each empty or as long as position (JointState's rule), every padding at its largest.
+    """
+    n = len(names)
+    strings = sum(4 + len(name.encode('utf-8')) + 1 + 3 for name in names)
+    return (_HEADER + 8 + 4 + MAX_FRAME_ID + 3 + 4 + strings
+            + 3 * (4 + 4 + 8 * n))
 
 
 def _pad(offset: int, align: int) -> int:
@@ -135,6 +172,7 @@ class VectorCodec:
         self._template = bytes(head + b'\x00' * (8 * self.n) + struct.pack('<II', 0, 0))
         self._values = struct.Struct(f'<{self.n}d')
         self._names_bytes = tuple(s.encode('utf-8') for s in self.names)
+        self.max_size = max_sample_size(self.names)
 
     def encode(self, t_ns: int, values: Sequence[float]) -> bytes:
         """Return the CDR bytes of the sample stamped ``t_ns`` holding ``values`` (in order)."""
@@ -153,7 +191,8 @@ class VectorCodec:
         ------
         MessageError
             The bytes are not a JointState, or its names or number of values differ from this
-            codec's, or a value is NaN/inf (the message says which).
+            codec's, or a value is NaN/inf (the message says which). A message larger than
+            ``max_size`` or with another number of names is refused before its names are read.
 
         """
         t_ns, _, values = self.decode_framed(data)
@@ -161,13 +200,18 @@ class VectorCodec:
 
     def decode_framed(self, data: bytes) -> tuple[int, str, tuple[float, ...]]:
         """Return ``(t_ns, frame_id, values)``; raises as ``decode`` (with the frame_id)."""
-        t_ns, frame, names, values = decode_sample(data)
+        if len(data) > self.max_size:
+            t_ns, frame = _stamp_and_frame(data)
+            raise MessageError(f'{len(data)} bytes: larger than a sample of '
+                               f'{shown_names(self.names)} can be ({self.max_size} bytes)',
+                               t_ns, frame)
+        t_ns, frame, names, values, _ = _parse(data, self.n)
         if len(values) != self.n:
             raise MessageError(f'expected {self.n} values {list(self.names)}; found {len(values)}',
                                t_ns, frame)
         if names != self._names_bytes:
-            shown = [n.decode('utf-8', 'replace') for n in names]
-            raise MessageError(f'expected names {list(self.names)}; found {shown}', t_ns, frame)
+            raise MessageError(f'expected names {list(self.names)}; found {shown_names(names)}',
+                               t_ns, frame)
         for v in values:
             if not math.isfinite(v):
                 raise MessageError(f'non-finite value(s) {list(values)}', t_ns, frame)
@@ -190,10 +234,22 @@ def decode_joint_state(data: bytes) -> tuple[int, tuple[bytes, ...], tuple[float
     return t_ns, names, position
 
 
-def _parse(data: bytes) -> tuple[int, str, tuple[bytes, ...], tuple[float, ...], int]:
-    """Parse JointState bytes: (t_ns, frame_id, names, position, byte offset of position)."""
-    view = memoryview(data)
-    size = len(view)
+def _stamp_and_frame(data: bytes) -> tuple[int | None, str | None]:
+    """Return the stamp (ns) and frame_id of JointState bytes, each None if unreadable (cheap)."""
+    try:
+        e, t_ns, frame, _ = _head(memoryview(data), len(data))
+    except MessageError as err:
+        return err.t_ns, err.frame_id
+    return t_ns, frame
+
+
+def _head(view: memoryview, size: int) -> tuple[str, int | None, str | None, int]:
+    """
+    Read encapsulation, stamp and frame_id: (byte order, t_ns, frame_id, offset after it).
+
+    t_ns is None for an invalid stamp, frame_id None when longer than ``MAX_FRAME_ID``; raises
+    MessageError (with what was read) when the bytes end before.
+    """
     if size < 4:
         raise MessageError(f'{size} bytes: too short for a CDR message')
     head = bytes(view[:4])
@@ -203,38 +259,62 @@ def _parse(data: bytes) -> tuple[int, str, tuple[bytes, ...], tuple[float, ...],
         e = '>'
     else:
         raise MessageError(f'unknown CDR encapsulation {head.hex()} (expected plain CDR)')
+    if size < 16:
+        raise MessageError(f'truncated JointState ({size} bytes)')
+    sec, nanosec, flen = struct.unpack_from(e + 'iII', view, 4)
+    t_ns = None if sec < 0 or nanosec >= _NS else sec * _NS + nanosec
+    if flen == 0 or 16 + flen > size:
+        raise MessageError('truncated or malformed header.frame_id', t_ns)
+    frame = (bytes(view[16:15 + flen]).decode('utf-8', 'replace') if flen <= MAX_FRAME_ID
+             else None)
+    return e, t_ns, frame, 16 + flen
+
+
+def _parse(data: bytes, n_names: int | None = None
+           ) -> tuple[int, str, tuple[bytes, ...], tuple[float, ...], int]:
+    """
+    Parse JointState bytes: (t_ns, frame_id, names, position, byte offset of position).
+
+    With ``n_names``, a message with another number of names, or with a position, velocity or
+    effort sequence that is neither empty nor that long, is refused from the sequence's
+    count, before its contents are read.
+    """
+    view = memoryview(data)
+    size = len(view)
+    e, t_ns, frame, pos = _head(view, size)
     try:
-        sec, nanosec = struct.unpack_from(e + 'iI', view, 4)
-        pos = 12
-        (flen,) = struct.unpack_from(e + 'I', view, pos)
-        if flen == 0 or pos + 4 + flen > size:
-            raise MessageError('truncated or malformed header.frame_id')
-        frame = bytes(view[pos + 4:pos + 3 + flen]).decode('utf-8', 'replace')
-        pos += 4 + flen
+        if frame is None:
+            raise MessageError(f'header.frame_id longer than {MAX_FRAME_ID} bytes', t_ns)
         pos = _pad(pos, 4)
         (count,) = struct.unpack_from(e + 'I', view, pos)
         pos += 4
+        if n_names is not None and count != n_names:
+            raise MessageError(f'{count} names; expected {n_names}', t_ns, frame)
         if count > size:
-            raise MessageError(f'name count {count} exceeds the message size')
+            raise MessageError(f'name count {count} exceeds the message size', t_ns, frame)
         names = []
         for _ in range(count):
             pos = _pad(pos, 4)
             (slen,) = struct.unpack_from(e + 'I', view, pos)
             pos += 4
             if slen == 0 or pos + slen > size:
-                raise MessageError('truncated or malformed string in name')
+                raise MessageError('truncated or malformed string in name', t_ns, frame)
             names.append(bytes(view[pos:pos + slen - 1]))
             pos += slen
         arrays = []
         offsets = []
-        for _ in range(3):  # position, velocity, effort
+        for which in ('position', 'velocity', 'effort'):
             pos = _pad(pos, 4)
             (count,) = struct.unpack_from(e + 'I', view, pos)
             pos += 4
+            if n_names is not None and count not in (0, n_names):
+                raise MessageError(f'{which} holds {count} values; expected {n_names} (or none)',
+                                   t_ns, frame)
             if count:
                 pos = _pad(pos, 8)
                 if pos + 8 * count > size:
-                    raise MessageError(f'double sequence of {count} runs past the message end')
+                    raise MessageError(f'double sequence of {count} runs past the message end',
+                                       t_ns, frame)
                 offsets.append(pos)
                 arrays.append(struct.unpack_from(f'{e}{count}d', view, pos))
                 pos += 8 * count
@@ -242,10 +322,11 @@ def _parse(data: bytes) -> tuple[int, str, tuple[bytes, ...], tuple[float, ...],
                 offsets.append(pos)
                 arrays.append(())
     except struct.error as err:
-        raise MessageError(f'truncated JointState ({size} bytes): {err}') from None
-    if sec < 0 or nanosec >= _NS:
+        raise MessageError(f'truncated JointState ({size} bytes): {err}', t_ns, frame) from None
+    if t_ns is None:
+        sec, nanosec = struct.unpack_from(e + 'iI', view, 4)
         raise MessageError(f'invalid stamp sec={sec} nanosec={nanosec}', None, frame)
-    return sec * _NS + nanosec, frame, tuple(names), arrays[0], offsets[0]
+    return t_ns, frame, tuple(names), arrays[0], offsets[0]
 
 
 def decode_sample(data: bytes) -> tuple[int, str, tuple[bytes, ...], tuple[float, ...]]:
@@ -271,11 +352,15 @@ def read_stamp(data: bytes | memoryview) -> int | None:
 
 
 def read_frame_id(data: bytes) -> bytes:
-    """Return the raw ``header.frame_id`` of a little-endian CDR message starting with a Header."""
+    """
+    Return the raw ``header.frame_id`` of a little-endian CDR message starting with a Header.
+
+    At most ``MAX_FRAME_ID`` bytes are read (a longer one is no graph's run id).
+    """
     if len(data) < 16:
         return b''
     (n,) = struct.unpack_from('<I', data, 12)
-    return bytes(data[16:16 + max(n - 1, 0)])
+    return bytes(data[16:16 + min(max(n - 1, 0), MAX_FRAME_ID)])
 
 
 class PositionReader:
@@ -286,13 +371,18 @@ class PositionReader:
     stamp and the positions repeat: when they equal those of the last fully parsed message, the
     positions are read at the same offset (one bytes comparison instead of parsing every name).
     Anything else is parsed in full and checked against ``names`` or one of ``alternatives``
-    (e.g. the field names of older bags); ``matched`` is the set the last message held.
+    (e.g. the field names of older bags, as many); ``matched`` is the set the last message held.
+    A message too large for these names, or with another number of names, is refused before
+    its names are read (module docstring).
     """
 
     def __init__(self, names: Sequence[str], *alternatives: Sequence[str]) -> None:
         self.names = tuple(names)
+        if any(len(alt) != len(self.names) for alt in alternatives):
+            raise ValueError(f'alternatives {alternatives} must have {len(self.names)} names')
         self._accepted = {tuple(n.encode('utf-8') for n in s): tuple(s)
                           for s in (self.names, *alternatives)}
+        self._max_size = max(max_sample_size(s) for s in (self.names, *alternatives))
         self.matched: tuple[str, ...] | None = None
         self._prefix = b''
         self._offset = 0
@@ -313,10 +403,15 @@ class PositionReader:
                 and data[12:off] == self._prefix:
             sec, nanosec = struct.unpack_from('<iI', data, 4)
             return sec * _NS + nanosec, np.frombuffer(data, '<f8', self._count, off)
-        t_ns, frame, names, position, off = _parse(data)
+        if len(data) > self._max_size:
+            t_ns, frame = _stamp_and_frame(data)
+            raise MessageError(f'{len(data)} bytes: larger than a sample of '
+                               f'{shown_names(self.names)} can be ({self._max_size} bytes)',
+                               t_ns, frame)
+        t_ns, frame, names, position, off = _parse(data, len(self.names))
         if names not in self._accepted:
-            shown = [n.decode('utf-8', 'replace') for n in names]
-            raise MessageError(f'holds fields {shown}; expected {list(self.names)}', t_ns, frame)
+            raise MessageError(f'holds fields {shown_names(names)}; expected {list(self.names)}',
+                               t_ns, frame)
         self.matched = self._accepted[names]
         if data[1:2] == b'\x01':
             self._prefix, self._offset, self._count = bytes(data[12:off]), off, len(position)

@@ -104,7 +104,7 @@ def read_vector(topic: str, data: bytes) -> tuple[int, np.ndarray]:
     try:
         t_ns, values = _CODECS[topic].decode(data)
     except MessageError as err:
-        raise MessageError(f'{topic}: {err}', err.t_ns) from None
+        raise MessageError(f'{topic}: {err}', err.t_ns, err.frame_id) from None
     return t_ns, np.array(values, dtype=float)
 
 

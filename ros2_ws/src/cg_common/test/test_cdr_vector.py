@@ -17,8 +17,8 @@ import math
 import struct
 
 from cg_common.cdr_vector import (decode_joint_state, encode_joint_state, encode_time_message,
-                                  MessageError, PositionReader, read_frame_id, read_stamp,
-                                  VectorCodec)
+                                  MAX_FRAME_ID, max_sample_size, MessageError, PositionReader,
+                                  read_frame_id, read_stamp, shown_names, VectorCodec)
 from cg_common.interfaces import FIELDS
 from cg_common.ros_messages import read_vector, VectorWriter
 from hypothesis import given, settings, strategies as st
@@ -69,7 +69,12 @@ def test_decode_reads_what_rclpy_writes(names, t_ns, frame, extra, data):
     assert got_t == t_ns
     assert got_names == tuple(n.encode() for n in names)
     assert list(got_values) == values
+    # A codec takes velocity and effort as JointState defines them: empty or one per name.
+    same = data.draw(st.lists(finite, min_size=len(names), max_size=len(names)))
+    raw = rclpy_bytes(t_ns, names, values, frame, same, same[::-1])
     assert VectorCodec(names).decode(raw) == (t_ns, tuple(values))
+    assert VectorCodec(names).decode(rclpy_bytes(t_ns, names, values, frame, (), same)) == (
+        t_ns, tuple(values))
 
 
 def test_big_endian_cdr_is_parsed():
@@ -97,9 +102,11 @@ def test_time_message_bytes_are_a_clock_message():
 @pytest.mark.parametrize('values, names, match', [
     ([1.0, math.nan], ['alpha', 'q'], 'non-finite'),
     ([1.0, math.inf], ['alpha', 'q'], 'non-finite'),
-    ([1.0], ['alpha'], 'expected 2 values'),
+    ([1.0], ['alpha'], '1 names; expected 2'),
     ([1.0, 2.0], ['q', 'alpha'], 'expected names'),
-    ([1.0, 2.0, 3.0], ['alpha', 'q', 'x'], 'expected 2 values'),
+    ([1.0, 2.0, 3.0], ['alpha', 'q', 'x'], '3 names; expected 2'),
+    ([1.0], ['alpha', 'q'], 'position holds 1 values; expected 2'),
+    ([], ['alpha', 'q'], 'expected 2 values'),
 ])
 def test_malformed_samples_are_rejected_with_their_stamp(values, names, match):
     raw = rclpy_bytes(5 * NS, names, values)
@@ -176,3 +183,65 @@ def test_position_reader_refuses_other_names_even_after_the_fast_path_was_set_up
         reader.read(_joint_state(2, ['a', 'c'], [1.0, 2.0]))
     with pytest.raises(MessageError):
         reader.read(b'\x00\x01\x00\x00\x01')
+
+
+def _count_decodes(monkeypatch) -> list:
+    """Count the names the parser decodes (bytes(view[...]) of each string)."""
+    import cg_common.cdr_vector as cdr
+    seen = []
+    real = cdr._parse
+
+    def spy(data, n_names=None):
+        seen.append(n_names)
+        return real(data, n_names)
+    monkeypatch.setattr(cdr, '_parse', spy)
+    return seen
+
+
+def test_an_oversized_message_is_refused_from_its_length_with_stamp_and_frame(monkeypatch):
+    """20 MB (10^6 names) on /plant/state: refused before any name is read (issue 21 item 1)."""
+    names = [f'j{i:07d}' for i in range(1_000_000)]
+    raw = encode_joint_state(7 * NS, names, [0.1] * len(names), 'run-00c0ffee')
+    seen = _count_decodes(monkeypatch)
+    with pytest.raises(MessageError, match=r'bytes: larger than a sample') as info:
+        read_vector('/plant/state', raw)
+    assert seen == []  # not parsed at all: the length alone decides
+    assert (info.value.t_ns, info.value.frame_id) == (7 * NS, 'run-00c0ffee')
+    assert len(str(info.value)) < 200
+    with pytest.raises(MessageError, match='larger than a sample'):
+        PositionReader(FIELDS['/plant/state']).read(raw)
+    assert seen == []
+
+
+def test_another_name_count_is_refused_from_the_sequence_header():
+    """A message within the size bound but with 3 names: refused at the count, names unread."""
+    raw = encode_joint_state(5, ['a', 'b', 'c'], [1.0, 2.0, 3.0], 'run-1')
+    with pytest.raises(MessageError, match='3 names; expected 2') as info:
+        VectorCodec(['alpha', 'q']).decode_framed(raw)
+    assert (info.value.t_ns, info.value.frame_id) == (5, 'run-1')
+    raw = rclpy_bytes(5, ['alpha', 'q'], [1.0, 2.0], 'run-1', velocity=[1.0])
+    with pytest.raises(MessageError, match='velocity holds 1 values; expected 2'):
+        VectorCodec(['alpha', 'q']).decode(raw)
+
+
+def test_max_sample_size_bounds_every_well_formed_sample():
+    """The largest frame_id, velocity and effort as long as position: still within the bound."""
+    for topic, fields in FIELDS.items():
+        n = len(fields)
+        raw = rclpy_bytes(2 ** 31 * NS - 1, fields, [1.0] * n, 'f' * 255, [1.0] * n, [1.0] * n)
+        assert len(raw) <= max_sample_size(fields), topic
+        assert VectorCodec(fields).decode(raw)[1] == (1.0,) * n
+
+
+def test_a_frame_id_longer_than_the_cap_is_not_read():
+    raw = rclpy_bytes(3, ['alpha', 'q'], [1.0, 2.0], 'x' * 10_000)
+    with pytest.raises(MessageError) as info:
+        VectorCodec(['alpha', 'q']).decode_framed(raw)
+    assert info.value.frame_id is None and info.value.t_ns == 3
+    assert read_frame_id(raw) == b'x' * (MAX_FRAME_ID)
+
+
+def test_error_texts_list_few_names_and_cut_long_ones():
+    text = shown_names([f'name{i}' for i in range(100)] + ['y' * 1000])
+    assert text.endswith('... (101 in all)]') and len(text) < 150
+    assert shown_names(['z' * 100]) == "['" + 'z' * 32 + "...']"
