@@ -218,6 +218,8 @@ def interface_table() -> str:
         rate = _diagnostics_rate_text() if type_name.startswith('diagnostic') else sample_rate
         reliability, durability, depth = interfaces.QOS[topic]
         qos_text = f'{reliability}, {durability.replace("_", " ")}, keep last {depth}'
+        if topic in interfaces.ADMITTED_TOPICS:
+            qos_text += f', liveliness lease {interfaces.GRAPH_LEASE_S} s (graph publishers only)'
         lines.append(f'| `{topic}` | `{type_name}` | {_cell(fields)} | {rate} | {qos_text} | '
                      f'{_cell(purpose)} |')
     return '\n'.join(lines) + '\n'

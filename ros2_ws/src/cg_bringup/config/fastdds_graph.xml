@@ -12,6 +12,16 @@
   last samples (demo under load: 121 of 400 in 1 of 4 runs); acknowledgements come once per
   heartbeat too, so the plant's end-of-run wait for them (wait_for_all_acked, 1 s per publisher)
   took 2.0-2.6 s; now 0.06 s (bench/loaded_demo.py).
+  Readers: history memory DYNAMIC, each sample's buffer freed once taken. rmw_fastrtps's own
+  choice (PREALLOCATED_WITH_REALLOC) grows a pooled buffer to the largest sample ever received
+  and keeps it: one 20 MB message from a neighbour cost every node that took it 23 MiB of RSS for
+  the rest of the run; with DYNAMIC 0.1 MiB (bench/hostile_inputs.py, docs/faults.md "hostile and
+  odd inputs"). rmw_fastrtps reads the history memory policy and publish mode from XML only with
+  RMW_FASTRTPS_USE_QOS_FROM_XML=1: every node sets it for itself when this profile is the one in
+  use (cg_common.ros_node.graph_dds_defaults; the profile_name cg_mrac_graph_reader marks it),
+  so the writers here state what rmw_fastrtps would otherwise set: synchronous publishing (the
+  Jazzy default; asynchronous costs 2x the CPU per round trip here), PREALLOCATED_WITH_REALLOC,
+  and no data sharing (rmw_fastrtps turns it off; left on, /clock would use it).
   Everything else stays at Fast DDS's defaults (shared memory + UDPv4 on the host).
   The supervisor and the launch file set FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x, ROS 2
   Jazzy) and FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x) to this file for the nodes they start,
@@ -29,8 +39,19 @@
     </rtps>
   </participant>
   <data_writer profile_name="cg_mrac_graph_writer" is_default_profile="true">
+    <qos>
+      <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      <data_sharing><kind>OFF</kind></data_sharing>
+    </qos>
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
     </times>
+    <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
   </data_writer>
+  <data_reader profile_name="cg_mrac_graph_reader" is_default_profile="true">
+    <qos>
+      <data_sharing><kind>OFF</kind></data_sharing>
+    </qos>
+    <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+  </data_reader>
 </profiles>

@@ -40,7 +40,7 @@ from collections import deque
 
 from cg_common.node_settings import RunIdSettings, SampleTimeSettings, StateInputSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
-from cg_common.ros_node import publisher_qos, subscriber_qos
+from cg_common.ros_node import publisher_qos, subscriber_qos, UnmatchedPublishers
 from cg_common.ros_params import SettingsParameters
 from cg_common.run_source import FOREIGN, NEW_RUN, RunSource
 from cg_common.sample_pairing import AHEAD, DUPLICATE, OK, SamplePairing, STALE
@@ -83,12 +83,18 @@ class ControllerNode(Node):
                                                publisher_qos('/diagnostics'))
         # newest only (real time): a controller behind skips stale states.
         # raw=True: the callbacks get the serialised bytes (cdr_vector, much cheaper to parse).
+        # Only the graph's publishers are matched (ros_node.subscriber_qos), the others counted;
+        # with an external reference /reference takes any publisher.
+        self.unmatched = UnmatchedPublishers(self)
         self.create_subscription(JointState, '/plant/state', self._on_state,
                                  subscriber_qos('/plant/state',
                                                 newest_only=inputs.newest_state_only),
-                                 raw=True)
+                                 raw=True,
+                                 event_callbacks=self.unmatched.callbacks('/plant/state'))
         self.create_subscription(JointState, '/reference', self._on_reference,
-                                 subscriber_qos('/reference'), raw=True)
+                                 subscriber_qos('/reference',
+                                                any_publisher=self.external_reference),
+                                 raw=True, event_callbacks=self.unmatched.callbacks('/reference'))
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_status)
 
     @property
@@ -157,6 +163,10 @@ class ControllerNode(Node):
         try:
             t_ns, frame_id, values = read_sample('/reference', data)
         except MessageError as err:
+            if (not self.external_reference and err.frame_id is not None
+                    and self.source.run_id is not None and err.frame_id != self.source.run_id):
+                self.foreign_reference += 1  # another run's, malformed or not: not ours
+                return
             self._reject('/reference', err)
             return  # no stand-in: the graph's reference sends each r_k once, ahead of y_k
         r = float(values[0])
@@ -246,6 +256,7 @@ class ControllerNode(Node):
                   ('duplicate_samples', p.duplicates), ('answers_resent', self.resent),
                   ('gaps', p.gaps),
                   ('missing_samples', p.missing),
-                  ('external_reference', self.external_reference)] + self.status_values()
+                  ('external_reference', self.external_reference),
+                  ('unmatched_publishers', self.unmatched.total)] + self.status_values()
         self._diag_pub.publish(diagnostic_array(self._last_t_ns, self.get_name(), level, message,
                                                 values, hardware_id=self.get_name()))

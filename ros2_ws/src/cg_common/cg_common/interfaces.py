@@ -25,7 +25,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ['FIELDS', 'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS']
+__all__ = ['ADMITTED_TOPICS', 'FIELDS', 'GRAPH_LEASE_S', 'GRAPH_NODES', 'MATCHED_KEY',
+           'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS']
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,23 @@ QOS: dict[str, tuple[str, str, int]] = {
     '/clock': ('reliable', 'volatile', 1000),
     '/diagnostics': ('reliable', 'volatile', 100),
 }
+
+#: Admission to the loop: every publisher of a per-step topic of the graph offers a liveliness
+#: lease of ``GRAPH_LEASE_S`` (AUTOMATIC liveliness, asserted by DDS itself: no cost per sample),
+#: and the graph's own subscriptions of these topics request it. DDS matches a writer with a
+#: reader only if it offers a lease no longer than requested; ROS's default QoS (``ros2 topic
+#: pub``, a user's node) offers an infinite one, so DDS never matches such a publisher with the
+#: loop: its samples (a flood, a 20 MB message) are never sent to the graph's nodes and cost them
+#: nothing. The nodes count and report the publishers they did not match (docs/faults.md,
+#: "hostile and odd inputs"). The recorder, ``ros2 topic echo`` and your own subscribers request
+#: no lease and take every publisher; with ``external_reference`` the controllers take /reference
+#: from any publisher. rclpy 7.1.6 has no content-filtered subscriptions and its message info no
+#: publisher GID, and DDS spends ~18 us per received sample before any callback: not matching is
+#: the one way to keep a neighbour's samples from costing the loop.
+GRAPH_LEASE_S = 86400
+#: The topics whose graph subscriptions request ``GRAPH_LEASE_S``: the per-step named vectors.
+ADMITTED_TOPICS = ('/plant/state', '/plant/applied', '/reference', '/baseline/output',
+                   '/mrac/output')
 
 #: Start handshake of volatile topics: a node the plant waits for (``wait_for``, a recorder)
 #: may publish a DiagnosticStatus named after itself with a key ``MATCHED_KEY + topic`` per

@@ -35,11 +35,12 @@ from typing import Callable
 from cg_common.entry import catch_stop_signals, stop_signal
 from cg_common.errors import ParameterError, StartError
 from cg_common.exit_codes import EXIT_BAD_PARAMETERS
-from cg_common.interfaces import QOS
+from cg_common.interfaces import ADMITTED_TOPICS, GRAPH_LEASE_S, QOS
 from cg_common.ros_params import SettingsParameters
 from cg_common.ros_qos import qos_profile
 from cg_common.rt_settings import apply_rt_settings, RtGrant, RtSettings
 import rclpy
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -47,17 +48,34 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['apply_node_rt', 'publisher_qos', 'run', 'subscriber_qos']
+__all__ = ['UnmatchedPublishers', 'admitted', 'apply_node_rt', 'graph_dds_defaults',
+           'publisher_qos', 'run', 'subscriber_qos']
 
 SPIN_TIMEOUT_S = 0.1
+#: The graph's Fast DDS profiles (config/fastdds_graph.xml, docker/fastdds_udp.xml) name their
+#: reader profile so: a profile that holds it wants its history memory policies applied.
+GRAPH_PROFILE_MARK = 'cg_mrac_graph_reader'
+_PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+#: glibc mallopt parameter M_MMAP_THRESHOLD, and the threshold set (bytes).
+_M_MMAP_THRESHOLD, _MMAP_THRESHOLD = -3, 1 << 20
+
+
+def _lease(topic: str) -> float | None:
+    return GRAPH_LEASE_S if topic in ADMITTED_TOPICS else None
 
 
 def publisher_qos(topic: str) -> QoSProfile:
-    """Return the QoS every publisher of ``topic`` uses (``interfaces.QOS``)."""
-    return qos_profile(*QOS[topic])
+    """
+    Return the QoS every publisher of ``topic`` uses (``interfaces.QOS``).
+
+    A per-step topic's publishers also offer the graph's liveliness lease
+    (``interfaces.GRAPH_LEASE_S``): the graph's subscriptions match only such publishers.
+    """
+    return qos_profile(*QOS[topic], lease_s=_lease(topic))
 
 
-def subscriber_qos(topic: str, *, newest_only: bool = False) -> QoSProfile:
+def subscriber_qos(topic: str, *, newest_only: bool = False,
+                   any_publisher: bool = False) -> QoSProfile:
     """
     Return the QoS of a subscriber of ``topic``: reliable, volatile (``interfaces.QOS``).
 
@@ -65,9 +83,59 @@ def subscriber_qos(topic: str, *, newest_only: bool = False) -> QoSProfile:
     by it. A controller answers y_k before the plant can send y_{k+1}, so in lock-step nothing
     is ever replaced; in real time a controller that fell behind skips to the newest state
     instead of working through stale ones (bounded latency).
+
+    A per-step topic's subscription requests the graph's liveliness lease, so DDS matches it
+    only with publishers of the graph (``interfaces.GRAPH_LEASE_S``); ``any_publisher=True``
+    (the controllers' /reference with ``external_reference``) requests none and matches every
+    publisher, ``ros2 topic pub`` included.
     """
     reliability, durability, depth = QOS[topic]
-    return qos_profile(reliability, durability, 1 if newest_only else depth)
+    return qos_profile(reliability, durability, 1 if newest_only else depth,
+                       lease_s=None if any_publisher else _lease(topic))
+
+
+def admitted(qos: QoSProfile) -> bool:
+    """
+    Return True for an offered QoS that the graph's subscriptions match (a graph publisher).
+
+    ``qos`` as discovery reports it (``Node.get_publishers_info_by_topic``): its liveliness
+    lease is at most ``interfaces.GRAPH_LEASE_S``.
+    """
+    lease = qos.liveliness_lease_duration.nanoseconds
+    return 0 < lease <= GRAPH_LEASE_S * 1_000_000_000
+
+
+class UnmatchedPublishers:
+    """
+    The publishers DDS did not match with a node's subscriptions (not of this graph), per topic.
+
+    ``callbacks(topic)`` are the subscription's event callbacks: each publisher whose offered
+    QoS the subscription cannot take (no graph lease, ``subscriber_qos``) is counted and named in
+    one WARN line; ``counts`` holds the number per topic (reported on /diagnostics as
+    ``unmatched_publishers``).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self.counts: dict[str, int] = {}
+
+    def callbacks(self, topic: str) -> SubscriptionEventCallbacks:
+        """Return the event callbacks of a subscription of ``topic``."""
+        return SubscriptionEventCallbacks(
+            incompatible_qos=lambda info, t=topic: self._on_incompatible(t, info))
+
+    def _on_incompatible(self, topic: str, info: QoSRequestedIncompatibleQoSInfo) -> None:
+        self.counts[topic] = info.total_count
+        self._node.get_logger().warn(
+            f'{topic}: a publisher that is not of this graph appeared (its QoS offers no '
+            f'liveliness lease of at most {GRAPH_LEASE_S} s, as every graph node does; '
+            f'incompatible policy id {info.last_policy_kind}): DDS does not match it, none of '
+            f'its samples reach this node ({info.total_count} on {topic} so far)')
+
+    @property
+    def total(self) -> int:
+        """Return the number of unmatched publishers seen on all topics."""
+        return sum(self.counts.values())
 
 
 def make_executor() -> Executor:
@@ -81,6 +149,40 @@ def make_executor() -> Executor:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     return SingleThreadedExecutor()
+
+
+def graph_dds_defaults(environ=None) -> list[str]:
+    """
+    Before ``rclpy.init``: set what the graph's processes need of the C libraries; say what.
+
+    - ``RMW_FASTRTPS_USE_QOS_FROM_XML=1`` when the Fast DDS profile in use is the graph's own
+      (``GRAPH_PROFILE_MARK``) and the variable is unset: rmw_fastrtps reads the readers' history
+      memory policy (DYNAMIC: a 20 MB sample's buffer is freed once taken) from XML only then.
+    - glibc's mmap threshold fixed at 1 MiB (``mallopt``): a large freed buffer (a 20 MB message)
+      goes back to the OS; with glibc's default the threshold rises to the largest buffer freed
+      and the next one is kept in the heap for the rest of the run.
+
+    Returns the names of what was set (for the log).
+    """
+    environ = os.environ if environ is None else environ
+    done = []
+    if 'RMW_FASTRTPS_USE_QOS_FROM_XML' not in environ:
+        path = next((environ[v] for v in _PROFILE_VARS if environ.get(v)), '')
+        try:
+            with open(path, encoding='utf-8', errors='replace') as handle:
+                marked = GRAPH_PROFILE_MARK in handle.read()
+        except OSError:
+            marked = False
+        if marked:
+            environ['RMW_FASTRTPS_USE_QOS_FROM_XML'] = '1'
+            done.append('RMW_FASTRTPS_USE_QOS_FROM_XML=1')
+    try:
+        import ctypes
+        if ctypes.CDLL(None).mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD) == 1:
+            done.append(f'mmap threshold {_MMAP_THRESHOLD} bytes')
+    except (OSError, AttributeError):  # not glibc: its own allocator's policy stands
+        pass
+    return done
 
 
 def apply_node_rt(node: Node) -> RtGrant:
@@ -123,7 +225,8 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None, *,
       it), the context still valid: finish what is in flight.
     - ``on_shutdown()``: last, also after an error; it may still set ``exit_code``.
 
-    Once created, the node gets its real-time parameters (``apply_node_rt``).
+    Once created, the node gets its real-time parameters (``apply_node_rt``); before rclpy is
+    initialised, ``graph_dds_defaults`` sets what the C libraries need.
 
     ``executor_factory`` makes the executor (``make_executor``: the graph's). Exit code:
     ``node.exit_code`` after ``on_shutdown`` (None: 0, so 0 when a signal ended the node),
@@ -132,6 +235,7 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None, *,
     catch_stop_signals()
     if stop_signal() is not None:
         return 0
+    graph_dds_defaults()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     executor = None

@@ -24,6 +24,7 @@ the short keys of rclpy's policy enums, as ``ros2 topic pub --qos-reliability`` 
 from __future__ import annotations
 
 from cg_common.errors import ParameterError
+from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSPolicyEnum, QoSPresetProfiles,
                        QoSProfile, ReliabilityPolicy)
 
@@ -48,13 +49,14 @@ def policy(kind: type[QoSPolicyEnum], name: str) -> QoSPolicyEnum:
 
 
 def qos_profile(reliability: str = 'reliable', durability: str = 'volatile',
-                depth: int = 10) -> QoSProfile:
+                depth: int = 10, lease_s: float | None = None) -> QoSProfile:
     """
     Return a keep-last ``depth`` profile with the named reliability and durability.
 
     The other policies (deadline, lifespan, liveliness) are those of rclpy's default preset
     (``QoSPresetProfiles.DEFAULT``: keep last 10, reliable, volatile), which the defaults here
-    reproduce.
+    reproduce; ``lease_s`` sets a finite liveliness lease duration (s) instead of the preset's
+    infinite one (``cg_common.interfaces.GRAPH_LEASE_S``).
     """
     if isinstance(depth, bool) or not isinstance(depth, int) or depth < 1:
         raise QosError(f'QoS depth must be an integer >= 1; found {depth!r}')
@@ -64,4 +66,6 @@ def qos_profile(reliability: str = 'reliable', durability: str = 'volatile',
                       durability=policy(DurabilityPolicy, durability),
                       deadline=base.deadline, lifespan=base.lifespan,
                       liveliness=base.liveliness,
-                      liveliness_lease_duration=base.liveliness_lease_duration)
+                      liveliness_lease_duration=(base.liveliness_lease_duration
+                                                 if lease_s is None
+                                                 else Duration(seconds=lease_s)))

@@ -30,11 +30,10 @@ again) starts the reference over.
 """
 from __future__ import annotations
 
-from cg_common.cdr_vector import decode_sample, MessageError
 from cg_common.interfaces import NODE_NAMES
 from cg_common.node_settings import RunIdSettings, SampleTimeSettings
-from cg_common.ros_messages import diagnostic_array, VectorWriter
-from cg_common.ros_node import publisher_qos, run, subscriber_qos
+from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
+from cg_common.ros_node import publisher_qos, run, subscriber_qos, UnmatchedPublishers
 from cg_common.ros_params import SettingsParameters
 from cg_common.run_source import FOREIGN, NEW_RUN, RunSource
 from cg_common.sample_pairing import DUPLICATE, OK, SamplePairing
@@ -65,8 +64,10 @@ class ReferenceNode(Node):
         self._pub = self.create_publisher(JointState, '/reference', publisher_qos('/reference'))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
+        self.unmatched = UnmatchedPublishers(self)  # publishers not of this graph: not matched
         self.create_subscription(JointState, '/plant/state', self._on_state,
-                                 subscriber_qos('/plant/state'), raw=True)
+                                 subscriber_qos('/plant/state'), raw=True,
+                                 event_callbacks=self.unmatched.callbacks('/plant/state'))
         self.create_timer(1.0, self._publish_status)
         self.get_logger().info(f'reference ready: {self.params.settings}')
 
@@ -81,8 +82,8 @@ class ReferenceNode(Node):
 
     def _on_state(self, data: bytes) -> None:
         try:
-            t_ns, frame_id, _, _ = decode_sample(data)  # r depends on t alone
-        except MessageError as err:
+            t_ns, frame_id, _ = read_sample('/plant/state', data)
+        except MessageError as err:  # r depends on t alone: the stamp of a bad state will do
             t_ns, frame_id = err.t_ns, err.frame_id
             if t_ns is None:
                 self.get_logger().warn(f'/plant/state: message without a valid stamp skipped '
@@ -133,6 +134,7 @@ class ReferenceNode(Node):
              ('run_id', self.source.run_id or ''), ('foreign_state', self.source.foreign),
              ('ahead_samples', self._stamps.ahead), ('stale_samples', self._stamps.stale),
              ('published_ahead', self.ahead),
+             ('unmatched_publishers', self.unmatched.total),
              ('changed_from_t_s', '' if self._changed_from_ns is None
               else self._changed_from_ns * 1e-9)],
             hardware_id='reference'))
