@@ -50,12 +50,15 @@ class PlantNodeSettings:
                                       '(false: the controllers take r from an outside '
                                       'publisher, their parameter external_reference)',
                                       read_only=True)
-    mrac_timeout_s: float = setting(1.0, 'Wall time without u_ad after which the plant goes on '
-                                    'with u_ad = 0 (MRAC lost)', unit='s', lo=0.0, lo_open=True,
-                                    hi=600.0)
-    baseline_timeout_s: float = setting(5.0, 'Wall time without u_bl after which the run ends '
-                                        'with an error (baseline lost)', unit='s', lo=0.0,
-                                        lo_open=True, hi=3600.0)
+    mrac_timeout_s: float = setting(1.0, 'Wall time without a valid u_ad (none, or every one '
+                                    'rejected) after which the plant goes on with u_ad = 0 '
+                                    '(MRAC lost); time the plant itself was stalled does not '
+                                    'count', unit='s', lo=0.0, lo_open=True, hi=600.0)
+    baseline_timeout_s: float = setting(5.0, 'Wall time without a valid u_bl (none, or every one '
+                                        'rejected) after which the run ends with an error '
+                                        '(baseline lost); time the plant itself was stalled '
+                                        'does not count', unit='s', lo=0.0, lo_open=True,
+                                        hi=3600.0)
     start_timeout_s: float = setting(60.0, 'Wall time allowed for the graph to come up and '
                                      'answer step 0', unit='s', lo=0.0, lo_open=True, hi=3600.0)
     wait_for: str = setting('', 'Comma-separated names of extra nodes (e.g. recorder) that '

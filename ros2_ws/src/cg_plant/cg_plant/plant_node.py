@@ -30,14 +30,20 @@ hands them over. At the end and on /diagnostics the plant reports, rttest-style
 wake-up latency, overruns, skipped and missed deadlines, and the real-time settings the OS
 granted (``cg_common.rt_settings``).
 
-Faults (docs/faults.md): no u_ad within ``mrac_timeout_s`` -> the plant goes on with u_ad = 0
-(WARN on /diagnostics) and takes u_ad back as soon as the MRAC answers again; no u_bl within
-``baseline_timeout_s`` -> the run ends with an error (exit code 3). Malformed input messages are
-rejected and counted, and the last good value stands in for them. Every sample carries the run id
-(``run_source``) in header.frame_id, and only inputs of this run and of the current step enter
-the loop; others are counted as foreign. Before step 0 the plant refuses to start (exit code 5)
-while another cg-mrac graph is on the ROS domain (nodes of the graph's names twice, or other
-publishers of the graph's topics); one appearing mid-run is reported (WARN) and never mixed in.
+Faults (docs/faults.md): no valid u_ad within ``mrac_timeout_s`` -> the plant goes on with
+u_ad = 0 (WARN on /diagnostics) and takes u_ad back as soon as the MRAC answers validly again; no
+valid u_bl within ``baseline_timeout_s`` -> the run ends with an error (exit code 3). Malformed
+input messages are rejected and counted, and the last good value stands in for them, but only
+until the timeout: a controller whose every answer is rejected (NaN) is a lost controller. The
+watchdogs measure the controllers, not the plant: time in which the plant's own process did not
+run (SIGSTOP, swap, a long pause: a gap of its 20 ms watchdog timer) does not count against them;
+the plant reports such a stall (WARN with its length, ``stalls`` / ``stalled_s``). Every sample
+carries the run id (``run_source``) in header.frame_id, and only inputs of this run and of the
+current step enter the loop; others are counted as foreign. Before step 0 the plant refuses to
+start (exit code 5) while another cg-mrac graph is on the ROS domain (nodes of the graph's names
+twice, or other graph publishers of the graph's topics); one appearing mid-run is reported (WARN)
+and never mixed in. A publisher that is not of any graph (it lacks the graph's QoS:
+``cg_common.ros_node.admitted``) is never matched with the loop; it is named in a WARN.
 In lock-step the plant sends y_k again every ``resend_period_s`` while it waits, so a node
 restarted mid-run (respawned reference or MRAC) picks the loop up.
 """
@@ -55,7 +61,8 @@ from cg_common.exit_codes import EXIT_BASELINE_LOST, EXIT_GRAPH_INCOMPLETE, EXIT
 from cg_common.interfaces import FIELDS, MATCHED_KEY, NODE_NAMES
 from cg_common.node_settings import RunIdSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
-from cg_common.ros_node import publisher_qos, run, subscriber_qos
+from cg_common.ros_node import (admitted, publisher_qos, run, subscriber_qos,
+                                UnmatchedPublishers)
 from cg_common.ros_params import SettingsParameters
 from cg_common.rt_settings import RT_OFF
 from cg_common.run_source import new_run_id
@@ -72,6 +79,8 @@ __all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'EXIT_OTHER_GRAPH', 'P
            'main']
 
 WATCHDOG_PERIOD_S = 0.02
+#: A gap of the watchdog timer longer than this is a stall of the plant's own process: reported.
+STALL_REPORT_S = 0.5
 #: How long a conflicting node may stay on the graph before it counts: a node that died without
 #: goodbye (SIGKILL) stays listed until its DDS lease expires (4 s with config/fastdds_graph.xml).
 GHOST_GRACE_S = 6.0
@@ -122,7 +131,13 @@ class PlantNode(Node):
         self._state_wall = 0.0
         self._u_bl: float | None = None   # inputs stamped t_k (lock-step), None = not yet in
         self._u_ad: float | None = None
-        self._bl_seen = self._ad_seen = 0.0  # arrival of any valid input
+        self._bl_seen = self._ad_seen = 0.0  # arrival of the last valid input (0: none yet)
+        # the first of an unbroken row of rejected inputs (None: the last one was valid)
+        self._bl_bad_since: float | None = None
+        self._ad_bad_since: float | None = None
+        self._last_watch = 0.0  # the watchdog's last run (a long gap: the plant stalled)
+        self.stalls = 0
+        self.stalled_s = 0.0
         self._good_bl = 0.0                # last good values (ZOH in real time, stand-in)
         self._good_ad = 0.0
         self._mrac = 'ok' if run_cfg.mrac_enabled else 'disabled'
@@ -131,6 +146,8 @@ class PlantNode(Node):
         self._seen_bad = 0  # rejected + foreign at the last status
         self._conflict_since: float | None = None  # another graph seen on the domain since
         self._conflict = ''
+        self._outsiders = ''  # publishers of the graph's topics that are not of a graph
+        self._outsiders_reported = ''
         self._recorder_seen = False
         self._conflict_reported = False
         self._ticking = False
@@ -155,11 +172,15 @@ class PlantNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                publisher_qos('/diagnostics'))
         # Serialised in and out (cdr_vector): no rclpy message conversions on the step path.
+        # Only the graph's publishers are matched (ros_node.subscriber_qos), the others counted.
+        self.unmatched = UnmatchedPublishers(self)
         self.create_subscription(JointState, '/baseline/output', self._on_baseline,
-                                 subscriber_qos('/baseline/output'), raw=True)
+                                 subscriber_qos('/baseline/output'), raw=True,
+                                 event_callbacks=self.unmatched.callbacks('/baseline/output'))
         if run_cfg.mrac_enabled:
             self.create_subscription(JointState, '/mrac/output', self._on_mrac,
-                                     subscriber_qos('/mrac/output'), raw=True)
+                                     subscriber_qos('/mrac/output'), raw=True,
+                                     event_callbacks=self.unmatched.callbacks('/mrac/output'))
         # Before step 0: who of the nodes waited for has matched which publishers (handshake).
         self._matched: dict[str, dict[str, str]] = {}
         self._status_sub = self.create_subscription(DiagnosticArray, '/diagnostics',
@@ -193,13 +214,28 @@ class PlantNode(Node):
         return names | set(self.run_params.settings.extra_nodes())
 
     def _other_graph(self) -> str:
-        """Describe another cg-mrac graph on the domain ('' if none): names twice, publishers."""
+        """
+        Describe another cg-mrac graph on the domain ('' if none): names twice, publishers.
+
+        Only publishers that offer the graph's QoS (``ros_node.admitted``: a graph node's) count;
+        the others are not of any graph, are never matched with the loop and go to
+        ``self._outsiders`` (reported, not refused).
+        """
         names = [n for n, _ in self.get_node_names_and_namespaces()]
         twice = sorted({n for n in NODE_NAMES.values() if names.count(n) > 1})
+        external = not self.run_params.settings.reference_enabled
         allowed = {'/plant/state': 1, '/plant/applied': 1,
-                   '/reference': 1 if self.run_params.settings.reference_enabled else 10 ** 6}
-        extra = [f'{self.count_publishers(t)} publishers on {t}' for t in _OWN_TOPICS
-                 if self.count_publishers(t) > allowed.get(t, 1)]
+                   '/reference': 10 ** 6 if external else 1}
+        extra, outsiders = [], []
+        for topic in _OWN_TOPICS:
+            infos = self.get_publishers_info_by_topic(topic)
+            ours = sum(admitted(i.qos_profile) for i in infos)
+            if ours > allowed.get(topic, 1):
+                extra.append(f'{ours} graph publishers on {topic}')
+            if not (external and topic == '/reference'):  # there any publisher is taken
+                outsiders += [f'/{i.node_name} on {topic}' for i in infos
+                              if not admitted(i.qos_profile)]
+        self._outsiders = ', '.join(sorted(outsiders))
         parts = ([f"nodes {', '.join('/' + n for n in twice)} twice"] if twice else []) + extra
         return '; '.join(parts)
 
@@ -300,12 +336,14 @@ class PlantNode(Node):
             thread.join(timeout=5.0)
 
     # ---- inputs -----------------------------------------------------------------------
-    def _read(self, topic: str, data: bytes, last_good: float) -> tuple[int | None, float]:
+    def _read(self, topic: str, data: bytes,
+              last_good: float) -> tuple[int | None, float, bool]:
         """
-        Return (stamp, first value) of an input of this run; (None, ...) if it is not one.
+        Return (stamp, first value, valid) of an input of this run; stamp None if it is not one.
 
-        A malformed input of this run gives its stamp and ``last_good`` (it stands in); an input
-        of another run (foreign) or without a readable stamp gives stamp None.
+        A malformed input of this run gives its stamp, ``last_good`` (it stands in) and
+        valid False; an input of another run (foreign) or without a readable stamp gives stamp
+        None.
         """
         try:
             t_ns, frame_id, values = read_sample(topic, data)
@@ -313,27 +351,31 @@ class PlantNode(Node):
         except MessageError as err:
             if err.frame_id is not None and err.frame_id != self.run_id:
                 self.foreign[topic] += 1
-                return None, last_good
+                return None, last_good, False
             self.rejected[topic] += 1
             self.get_logger().warn(f'rejected message #{self.rejected[topic]} on {topic}: {err}; '
                                    f'holding {last_good}', throttle_duration_sec=1.0)
-            return err.t_ns, last_good
+            return err.t_ns, last_good, False
         if frame_id != self.run_id:
             self.foreign[topic] += 1
             self.get_logger().warn(f'{topic}: sample of another run ({frame_id!r}, this run '
                                    f'{self.run_id!r}) ignored', throttle_duration_sec=1.0)
-            return None, last_good
-        return t_ns, value
+            return None, last_good, False
+        return t_ns, value, True
 
     @_locked
     def _on_baseline(self, data: bytes) -> None:
-        t_ns, value = self._read('/baseline/output', data, self._good_bl)
+        t_ns, value, valid = self._read('/baseline/output', data, self._good_bl)
         if t_ns is None:
             return
         self._good_bl = value
-        self._bl_seen = time.monotonic()
+        # A rejected answer stands in for the step, but does not show the baseline alive.
+        if valid:
+            self._bl_seen, self._bl_bad_since = time.monotonic(), None
+        elif self._bl_bad_since is None:
+            self._bl_bad_since = time.monotonic()
         if self.realtime:
-            self.latency.answered(t_ns, self._bl_seen)
+            self.latency.answered(t_ns, time.monotonic())
         if self._started and t_ns == self.t_ns and self._u_bl is None:
             self._u_bl = value
             if self.realtime and not self._ticking:
@@ -342,14 +384,20 @@ class PlantNode(Node):
 
     @_locked
     def _on_mrac(self, data: bytes) -> None:
-        t_ns, value = self._read('/mrac/output', data, self._good_ad)
+        t_ns, value, valid = self._read('/mrac/output', data, self._good_ad)
         if t_ns is None:
             return
         self._good_ad = value
-        self._ad_seen = time.monotonic()
+        # Only a valid u_ad shows the MRAC alive (an MRAC that sends only NaN is lost).
+        if valid:
+            self._ad_seen, self._ad_bad_since = time.monotonic(), None
+        elif self._ad_bad_since is None:
+            self._ad_bad_since = time.monotonic()
         if self.realtime:
-            self.latency.answered(t_ns, self._ad_seen)
+            self.latency.answered(t_ns, time.monotonic())
         if self._mrac == 'lost':
+            if not valid:
+                return
             self._mrac = 'ok'
             self._report(DiagnosticStatus.OK, 'mrac back: u_ad applied again')
         if self._started and t_ns == self.t_ns and self._u_ad is None:
@@ -398,11 +446,37 @@ class PlantNode(Node):
         self._advance(self._good_bl, self._good_ad)
 
     # ---- watchdog, faults, end --------------------------------------------------------
+    def _stalled(self, now: float) -> None:
+        """
+        Discount a gap of the watchdog timer from the controllers' waits (the plant stalled).
+
+        The timer fires every WATCHDOG_PERIOD_S; a longer gap is time in which this process did
+        not run (SIGSTOP, swap, a long pause) and so could neither send states nor take answers:
+        it does not count against any controller. A gap over STALL_REPORT_S is reported.
+        """
+        gap = now - self._last_watch if self._last_watch else 0.0
+        self._last_watch = now
+        lost = gap - 2 * WATCHDOG_PERIOD_S
+        if not self._started or lost <= 0.0:
+            return
+        for name in ('_bl_seen', '_ad_seen', '_bl_bad_since', '_ad_bad_since', '_state_wall',
+                     '_sent_wall'):
+            if getattr(self, name):
+                setattr(self, name, getattr(self, name) + lost)
+        if gap >= STALL_REPORT_S:
+            self.stalls += 1
+            self.stalled_s += gap
+            self._report(DiagnosticStatus.WARN,
+                         f'plant stalled for {gap:.2f} s at t = {self.t_ns * 1e-9:.3f} s (its '
+                         'own process did not run: SIGSTOP, swap, a long pause); the '
+                         "controllers' watchdogs do not count it")
+
     @_locked
     def _watch(self) -> None:
         if self.exit_code is not None:
             return
         now = time.monotonic()
+        self._stalled(now)
         cfg = self.run_params.settings
         if not self._started:
             if not self._recorder_seen and NODE_NAMES['recorder'] in {
@@ -434,27 +508,40 @@ class PlantNode(Node):
             return
         if not self._inputs_in():
             self._resend(now)
-        if self.realtime:
-            bl_wait = now - max(self._bl_seen, self._run_wall0)
-            ad_wait = now - max(self._ad_seen, self._run_wall0)
-            bl_first, ad_first = self._bl_seen == 0.0, self._ad_seen == 0.0
-        else:
-            bl_wait = ad_wait = now - self._state_wall
-            bl_first = ad_first = self.k == 0
+        bl_wait, bl_why, bl_first = self._waited(now, self._bl_seen, self._bl_bad_since,
+                                                 self._u_bl is None, 'u_bl')
+        ad_wait, ad_why, ad_first = self._waited(now, self._ad_seen, self._ad_bad_since,
+                                                 self._u_ad is None, 'u_ad')
         bl_timeout = cfg.start_timeout_s if bl_first else cfg.baseline_timeout_s
         ad_timeout = cfg.start_timeout_s if ad_first else cfg.mrac_timeout_s
-        if (self.realtime or self._u_bl is None) and bl_wait > bl_timeout:
-            self._finish(EXIT_BASELINE_LOST, f'baseline lost: no u_bl for {bl_timeout} s at '
+        if bl_wait > bl_timeout:
+            self._finish(EXIT_BASELINE_LOST, f'baseline lost: {bl_why} for {bl_timeout} s at '
                          f't = {self.t_ns * 1e-9:.3f} s; ending the run')
             return
-        if (self._mrac == 'ok' and (self.realtime or self._u_ad is None)
-                and ad_wait > ad_timeout):
+        if self._mrac == 'ok' and ad_wait > ad_timeout:
             self._mrac = 'lost'
             self.mrac_losses += 1
             self._report(DiagnosticStatus.WARN,
-                         f'mrac lost: no u_ad for {ad_timeout} s at t = {self.t_ns * 1e-9:.3f} s;'
+                         f'mrac lost: {ad_why} for {ad_timeout} s at t = {self.t_ns * 1e-9:.3f} s;'
                          ' continuing on u_bl alone (u_ad = 0)')
             self._try_step()
+
+    def _waited(self, now: float, seen: float, bad_since: float | None, pending: bool,
+                what: str) -> tuple[float, str, bool]:
+        """
+        Return (how long a controller has not served the loop, why, first answer still due).
+
+        Real time: since its last valid answer (or the clock's start). Lock-step: since the state
+        it has not answered yet, or since the first of an unbroken row of rejected answers (the
+        stand-ins keep the lock-step going, they do not make the controller alive).
+        """
+        if self.realtime:
+            why = f'every {what} rejected' if bad_since is not None else f'no {what}'
+            return now - max(seen, self._run_wall0), why, seen == 0.0
+        waiting = now - self._state_wall if pending else 0.0
+        rejected = now - bad_since if bad_since is not None else 0.0
+        why = f'every {what} rejected' if rejected >= waiting else f'no {what}'
+        return max(waiting, rejected), why, self.k == 0 and seen == 0.0
 
     def _resend(self, now: float) -> None:
         """Lock-step: send y_k again while its inputs are late (a restarted node needs it)."""
@@ -499,8 +586,11 @@ class PlantNode(Node):
                   ('rejected_u_ad', self.rejected['/mrac/output']),
                   ('foreign_u_bl', self.foreign['/baseline/output']),
                   ('foreign_u_ad', self.foreign['/mrac/output']),
-                  ('resends', self.resends), ('run_id', self.run_id),
+                  ('resends', self.resends), ('stalls', self.stalls),
+                  ('stalled_s', round(self.stalled_s, 3)), ('run_id', self.run_id),
                   ('other_graph', self._conflict),
+                  ('outside_publishers', self._outsiders),
+                  ('unmatched_publishers', self.unmatched.total),
                   ('steps_per_s', round(self.k / elapsed, 1) if elapsed > 0 else 0.0)]
         if self.realtime:
             values += self.latency.summary() + self.rt_granted.values()
@@ -542,6 +632,15 @@ class PlantNode(Node):
                 self._conflict_reported = True
                 self._report(level, message)
                 return
+        elif self._outsiders and self._outsiders != self._outsiders_reported:
+            # Not another graph: publishers without the graph's QoS, which DDS never matches
+            # with the loop (a user's node, ros2 topic pub, a flood): named once per change.
+            self._outsiders_reported = self._outsiders
+            self._report(DiagnosticStatus.WARN, (
+                f'publisher(s) not of this graph on {domain_text()}: {self._outsiders}; their '
+                'QoS offers no graph lease, so DDS does not match them with the loop and none '
+                'of their samples reach it'))
+            return
         elif bad:
             level, message = DiagnosticStatus.WARN, (
                 f'{bad} input message(s) rejected or foreign in the last period')
