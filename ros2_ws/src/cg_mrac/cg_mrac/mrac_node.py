@@ -30,10 +30,17 @@ y_k), so graph and ``simulate()`` give the same numbers. It waits only when it a
 itself (then that record is certain to come); otherwise (first state seen mid-run, a state
 skipped in real time) and when a newer state or record shows the one awaited was missed, it
 uses the newest applied u it has (0 before any) and counts it (``u_prev_missing``).
+
+No NaN leaves the node: when a step leaves the law's state non-finite (gains overflowed by an
+absurd input or setting), the gains are reset to zero (the whole law if its reference model went
+too), logged as ERROR, counted (``nonfinite_resets`` on /diagnostics); a sample whose own values
+are not finite goes out with u_ad = 0 and the non-finite entries as 0.
 """
 from __future__ import annotations
 
 from collections import deque
+import dataclasses
+import math
 
 from cg_common.controller_node import ControllerNode
 from cg_common.interfaces import NODE_NAMES
@@ -70,10 +77,12 @@ class MracNode(ControllerNode):
         self._pending: deque = deque()
         self._answered_ns: int | None = None
         self.u_prev_missing = 0
+        self.nonfinite_resets = 0
         self.rejected['/plant/applied'] = 0
         if self.law.uses_input:
             self.create_subscription(JointState, '/plant/applied', self._on_applied,
-                                     subscriber_qos('/plant/applied'), raw=True)
+                                     subscriber_qos('/plant/applied'), raw=True,
+                                     event_callbacks=self.unmatched.callbacks('/plant/applied'))
         self.create_service(Trigger, '~/reset_gains', self._reset_gains)
         self.create_service(SetBool, '~/set_adaptation', self._set_adaptation)
         self.get_logger().info(f'mrac ready: law {self.law.name!r}, {self.params.settings}')
@@ -130,10 +139,37 @@ class MracNode(ControllerNode):
         cfg = self.law.settings
         out = self.law.step(y, r, self.dt_s, u_prev)
         self._answered_ns = t_ns
-        self.publish_output(self._pub, self._out.fill(t_ns, (
-            out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
-            float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
-            out.dead_zone, float(cfg.adaptation_enabled))))
+        values = (out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
+                  float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
+                  out.dead_zone, float(cfg.adaptation_enabled))
+        finite = all(math.isfinite(v) for v in values)
+        if not (finite and self._state_finite()):
+            values = self._reset_nonfinite(t_ns, values, finite)
+        self.publish_output(self._pub, self._out.fill(t_ns, values))
+
+    def _state_finite(self) -> bool:
+        """Return True when every number of the law's state is finite."""
+        state = self.law.state
+        return all(np.isfinite(np.asarray(getattr(state, f.name), dtype=float)).all()
+                   for f in dataclasses.fields(state) if getattr(state, f.name) is not None)
+
+    def _reset_nonfinite(self, t_ns: int, values: tuple, finite: bool) -> tuple:
+        """Reset a law whose state went non-finite; return the sample's values, all finite."""
+        zeroed = self.law.reset_gains()
+        restarted = not self._state_finite()
+        if restarted:  # the reference model (or the filters) too: start the law over
+            self.law.reset()
+        self.nonfinite_resets += 1
+        what = 'the law started over' if restarted else f"{' and '.join(zeroed)} reset to zero"
+        message = (f'non-finite law state after the sample at t = {t_ns * 1e-9:.3f} s: {what} '
+                   f'({self.nonfinite_resets} so far)'
+                   + ('' if finite else '; this sample goes out with u_ad = 0'))
+        self.get_logger().error(message)
+        self._diag_pub.publish(diagnostic_array(t_ns, 'mrac', DiagnosticStatus.ERROR, message,
+                                                self.status_values(), hardware_id='mrac'))
+        if finite:
+            return values
+        return (0.0,) + tuple(v if math.isfinite(v) else 0.0 for v in values[1:])
 
     def on_new_run(self) -> None:
         """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
@@ -176,7 +212,8 @@ class MracNode(ControllerNode):
         st = self.law.state
         return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
                 ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r)),
-                ('adaptation_enabled', self.law.settings.adaptation_enabled)] + (
+                ('adaptation_enabled', self.law.settings.adaptation_enabled),
+                ('nonfinite_resets', self.nonfinite_resets)] + (
                     [('u_prev_missing', self.u_prev_missing)] if self.law.uses_input else [])
 
 
