@@ -46,7 +46,7 @@ from cg_common.install_paths import find_executable
 from cg_common.interfaces import GRAPH_NODES, NODE_NAMES
 from cg_common.node_settings import RunIdSettings, SampleTimeSettings, StateInputSettings
 from cg_common.rt_settings import RtSettings
-from cg_common.settings import setting_specs
+from cg_common.settings import coerce_value, setting_specs
 from cg_common.validation import float_from_text
 from cg_mrac.laws import LAWS, MracNodeSettings
 from cg_mrac.settings import MracSettings
@@ -183,33 +183,16 @@ def default_params() -> dict[str, dict[str, dict[str, Any]]]:
 
 def _coerce(node: str, key: str, value: Any) -> Any:
     """
-    ``value`` in the declared type of ``node``'s parameter ``key`` (ints for doubles, ...).
+    ``value`` in the declared type of ``node``'s parameter ``key`` (``settings.coerce_value``).
 
-    For a floating-point parameter, text that rcl's parser reads as a double (``1e3``, ``nan``,
-    ``-inf``, ``.inf``; YAML keeps them as strings) becomes that float, so that NaN and inf are
-    refused as not finite. For a string parameter, an integer becomes its text. Every other
-    value is passed on for the settings to check.
+    The nodes convert what rcl hands them with the same function (``cg_common.ros_params``), so
+    a value the supervisor accepts is one the node accepts.
     """
     defaults = _field_defaults(node)
     if key not in defaults:
         raise ParameterError(f'{node} has no parameter {key!r}; expected one of '
                              f'{sorted(defaults)}')
-    default = defaults[key]
-    if isinstance(default, float):
-        return _as_float(value)
-    if isinstance(default, tuple) and isinstance(value, (list, tuple)):
-        return [_as_float(v) for v in value]
-    if isinstance(default, str) and isinstance(value, int) and not isinstance(value, bool):
-        return str(value)  # plant.cpu_affinity=1: YAML reads a number, the parameter is text
-    return value
-
-
-def _as_float(value: Any) -> Any:
-    """``value`` as a float if it is an integer or text spelling a number; otherwise unchanged."""
-    if isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    number = float_from_text(value)
-    return value if number is None else number
+    return coerce_value(defaults[key], value)
 
 
 def _yaml_problem(err: yaml.YAMLError) -> str:
@@ -462,14 +445,32 @@ PARAMS_FILE_HEADER = """\
 """
 
 
+class _RclDumper(yaml.SafeDumper):
+    """YAML as rcl's parameter parser reads it back: text that C reads as a number is quoted."""
+
+
+def _represent_text(dumper: yaml.SafeDumper, text: str) -> yaml.ScalarNode:
+    # PyYAML leaves 1e3 or nan plain (YAML 1.1 strings), which rcl would read as doubles.
+    style = "'" if float_from_text(text) is not None else None
+    return dumper.represent_scalar('tag:yaml.org,2002:str', text, style=style)
+
+
+_RclDumper.add_representer(str, _represent_text)
+
+
 def write_params(params: Mapping, path: str | os.PathLike, header: str = '') -> Path:
-    """Write ``params`` as a ROS parameter file (after the comment ``header``); return its path."""
+    """
+    Write ``params`` as a ROS parameter file (after the comment ``header``); return its path.
+
+    Every value reads back in its own type through rcl's parser (text that spells a number is
+    quoted; the floats ``validate_params`` passes are normal numbers, which C's strtod reads).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, 'w', encoding='utf-8') as handle:
         handle.write(header)
-        yaml.safe_dump({node: dict(section) for node, section in params.items()}, handle,
-                       sort_keys=False)
+        yaml.dump({node: dict(section) for node, section in params.items()}, handle,
+                  Dumper=_RclDumper, sort_keys=False)
     return path
 
 

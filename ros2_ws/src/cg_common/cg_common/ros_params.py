@@ -23,8 +23,12 @@ type, read-only) is rejected with a reason that names the parameter and what was
 
 An integer is accepted for a floating-point parameter (``ros2 param set /mrac gamma_z 50``, or
 ``-p gamma_z:=50`` at start) and stored as the double 50.0, element-wise for double arrays:
-ROS users type integers, and rclpy refuses them for a statically typed double. Any other type
-is refused as before.
+ROS users type integers, and rclpy refuses them for a statically typed double. Text that spells
+a number (``ros2 param set /mrac gamma_z 1e3``: YAML reads ``1e3`` as a string; a subnormal such
+as ``1e-310`` in a parameter file, which rcl's parser hands over as a string) becomes that double
+too: the conversion is ``settings.coerce_value``, the supervisor's own, so the node accepts what
+the supervisor accepts and refuses the rest with the same reason (the supervisor writes text
+that spells a number quoted, so rcl hands it over as text). Any other type is refused as before.
 """
 from __future__ import annotations
 
@@ -33,7 +37,7 @@ from typing import Any, Callable, Iterable
 import weakref
 
 from cg_common.errors import ParameterError
-from cg_common.settings import setting_specs, SettingSpec, with_changes
+from cg_common.settings import coerce_value, setting_specs, SettingSpec, with_changes
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.node import Node
@@ -48,19 +52,33 @@ OnChange = Callable[[Any, frozenset], None]
 #: what every pre-set callback returns, so a second one would set each parameter twice).
 _WIDENING_NODES: 'weakref.WeakSet[Node]' = weakref.WeakSet()
 
-_WIDEN = {Parameter.Type.INTEGER: (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
-          Parameter.Type.INTEGER_ARRAY: (ParameterType.PARAMETER_DOUBLE_ARRAY,
-                                         Parameter.Type.DOUBLE_ARRAY)}
+#: Declared type -> (a default of that type for ``coerce_value``, the Parameter type it makes, the
+#: given types that are converted).
+_CONVERT = {
+    ParameterType.PARAMETER_DOUBLE: (0.0, Parameter.Type.DOUBLE,
+                                     (Parameter.Type.INTEGER, Parameter.Type.STRING)),
+    ParameterType.PARAMETER_DOUBLE_ARRAY: ((0.0,), Parameter.Type.DOUBLE_ARRAY,
+                                           (Parameter.Type.INTEGER_ARRAY,
+                                            Parameter.Type.STRING_ARRAY)),
+}
 
 
 def _widened(param: Parameter, declared_type: int | None) -> Parameter:
-    """``param`` as a double (array) if it is an integer (array) for a double (array) type."""
-    target = _WIDEN.get(param.type_)
-    if target is None or declared_type != target[0]:
+    """
+    ``param`` converted to the declared type by ``settings.coerce_value`` (see module docstring).
+
+    An integer (array) or numeric text for a double (array); unchanged when the conversion gives
+    nothing of the declared type (the type check then refuses it).
+    """
+    target = _CONVERT.get(declared_type)
+    if target is None or param.type_ not in target[2]:
         return param
-    value = float(param.value) if param.type_ == Parameter.Type.INTEGER else \
-        [float(v) for v in param.value]
-    return Parameter(param.name, target[1], value)
+    default, kind, _ = target
+    value = coerce_value(default, list(param.value) if isinstance(default, tuple)
+                         else param.value)
+    ok = (isinstance(value, float) if kind == Parameter.Type.DOUBLE else
+          all(isinstance(v, float) for v in value))
+    return Parameter(param.name, kind, value) if ok else param
 
 
 def accept_integers_for_doubles(node: Node) -> None:

@@ -18,6 +18,12 @@ Typed settings records whose fields carry range, unit and description (one sourc
 Each package describes its tunables as a frozen dataclass built with ``setting(...)``. The pure
 code validates with ``validate_settings``; the nodes turn the same metadata into ROS parameter
 descriptors, and the README's parameter table is generated from those declarations.
+
+``coerce_value`` is the one conversion of a value as written (YAML, a command line, a parameter
+file read by rcl) into the field's type: the supervisor's ``--set`` and parameter-file checks
+(``cg_bringup.graph``) and the nodes' parameter parsing (``cg_common.ros_params``: overrides and
+set requests) both call it, and both then validate with ``validate_settings``, so what the one
+accepts the other accepts.
 """
 from __future__ import annotations
 
@@ -25,9 +31,10 @@ import dataclasses
 from typing import Any
 
 from cg_common.errors import ParameterError
-from cg_common.validation import check_scalar, range_text
+from cg_common.validation import check_scalar, float_from_text, range_text
 
-__all__ = ['SettingSpec', 'setting', 'setting_specs', 'validate_settings', 'with_changes']
+__all__ = ['SettingSpec', 'coerce_value', 'setting', 'setting_specs', 'validate_settings',
+           'with_changes']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +71,34 @@ def setting_specs(cls_or_obj: Any) -> dict[str, tuple[dataclasses.Field, Setting
     """Map field name -> (field, spec) for a settings dataclass (fields without a spec skipped)."""
     return {f.name: (f, f.metadata['spec']) for f in dataclasses.fields(cls_or_obj)
             if 'spec' in f.metadata}
+
+
+def coerce_value(default: Any, value: Any) -> Any:
+    """
+    Return ``value`` in the type of a field whose default is ``default``; else ``value`` as is.
+
+    For a floating-point field (or list): an integer becomes its float, and text that C's
+    ``strtod`` (rcl's parameter parser) reads as a number (``1e3``, ``nan``, ``-inf``, ``.inf``:
+    YAML keeps them as strings) becomes that float, so that NaN, inf and subnormals are refused
+    as such by the checks, not as not numbers. For a text field an integer becomes its text
+    (``cpu_affinity=1``). Every other value is passed on for ``validate_settings`` to judge.
+    """
+    if isinstance(default, float):
+        return _as_float(value)
+    if isinstance(default, tuple) and isinstance(value, (list, tuple)) and not (
+            default and isinstance(default[0], str)):
+        return [_as_float(v) for v in value]
+    if isinstance(default, str) and isinstance(value, int) and not isinstance(value, bool):
+        return str(value)
+    return value
+
+
+def _as_float(value: Any) -> Any:
+    """``value`` as a float if it is an integer or text spelling a number; otherwise unchanged."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    number = float_from_text(value)
+    return value if number is None else number
 
 
 def _range(spec: SettingSpec) -> str:

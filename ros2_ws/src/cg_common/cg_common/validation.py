@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from typing import Any
 
 from cg_common.errors import DimensionError, ParameterError
@@ -86,7 +87,14 @@ def range_text(lo: float | None = None, hi: float | None = None, *, lo_open: boo
 
 def check_scalar(name: str, value: Any, *, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False, hi_open: bool = False) -> float:
-    """Return ``value`` as a finite float inside [lo, hi] (open ends if asked); raise otherwise."""
+    """
+    Return ``value`` as a finite float inside [lo, hi] (open ends if asked); raise otherwise.
+
+    A subnormal number (0 < |v| < 2.2e-308, ``sys.float_info.min``) is refused whatever the
+    range: it has lost precision, its reciprocal overflows to inf (a law dividing by it turns
+    NaN), and rcl's parameter parser reads it as a string (strtod reports ERANGE), so a node
+    could never be given it through a parameter file.
+    """
     span = range_text(lo, hi, lo_open=lo_open, hi_open=hi_open)
     where = f' (allowed: {span})' if span else ''
     both = where if lo is not None and hi is not None else ''
@@ -95,6 +103,9 @@ def check_scalar(name: str, value: Any, *, lo: float | None = None, hi: float | 
     v = float(value)
     if not math.isfinite(v):
         raise ParameterError(f'{name} must be finite; found {v}{where}')
+    if v != 0.0 and abs(v) < sys.float_info.min:
+        raise ParameterError(f'{name} must be 0 or at least {sys.float_info.min!r} in magnitude '
+                             f'(a normal number); found the subnormal {v!r}{where}')
     if lo is not None and (v < lo or (lo_open and v == lo)):
         op = '>' if lo_open else '>='
         raise ParameterError(f'{name} must be {op} {lo}; found {v}{both}')
