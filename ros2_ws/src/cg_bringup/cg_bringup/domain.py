@@ -18,9 +18,13 @@ The ROS domain a graph runs on: claim a free one, and look for another cg-mrac g
 ``claim_domain_id()`` takes a ROS_DOMAIN_ID no other process of this machine using this function
 holds (an exclusive lock file in ``$TMPDIR/cg_mrac_domains``, held until the process exits):
 the supervisor's ``--domain auto``, the test suite (conftest.py) and bench/ use it, so parallel
-runs never share a domain. ``find_graph()`` lists what of a cg-mrac graph is on the current domain
-(nodes with the graph's names, publishers of its per-step topics), waiting out the ghosts of
-nodes that died without goodbye; ``python -m cg_bringup.domain --check`` prints it as JSON (the
+runs never share a domain. The IDs handed out are 1..100 unless ``CG_MRAC_DOMAINS=LO-HI`` (or
+the supervisor's ``--domain-range LO-HI``) says otherwise (``domain_range``); when every one is
+held, ``NoFreeDomain`` says so in one line. ``find_graph()`` lists what of a cg-mrac graph is on
+the current domain (nodes with the graph's names, publishers of its per-step topics that offer
+the graph's QoS: ``cg_common.ros_node.admitted``), waiting out the ghosts of nodes that died
+without goodbye, and whether a recorder (started by hand) waits there: a recorder alone is no
+graph, it records the next run. ``python -m cg_bringup.domain --check`` prints both as JSON (the
 supervisor runs it in a child process, so it never holds DDS threads itself).
 """
 from __future__ import annotations
@@ -35,11 +39,40 @@ from typing import IO
 
 from cg_common.interfaces import NODE_NAMES
 
-__all__ = ['DOMAIN_IDS', 'GRAPH_TOPICS', 'claim_domain_id', 'domain_id', 'find_graph',
-           'release_domain_id']
+__all__ = ['DOMAIN_IDS', 'DOMAIN_RANGE_VAR', 'GRAPH_TOPICS', 'NoFreeDomain', 'claim_domain_id',
+           'domain_id', 'domain_range', 'find_graph', 'release_domain_id']
 
-#: The domain IDs handed out: 1..100 (0 is ROS's default, where other graphs are likely).
+#: The domain IDs handed out by default: 1..100 (0 is ROS's default, where other graphs are
+#: likely; 101..232 are left to other users of the machine).
 DOMAIN_IDS = range(1, 101)
+#: Environment variable with the range to hand out instead, ``LO-HI`` (inclusive, within 0..232).
+DOMAIN_RANGE_VAR = 'CG_MRAC_DOMAINS'
+#: The largest ROS_DOMAIN_ID ROS 2 takes (Fast DDS's port arithmetic: 232 on Linux).
+_MAX_DOMAIN = 232
+
+
+class NoFreeDomain(RuntimeError):
+    """Every ROS_DOMAIN_ID of the range is held by another process of this machine."""
+
+
+def domain_range(text: str | None = None) -> range:
+    """
+    Return the domain IDs to hand out: ``text`` (``LO-HI``), else ``$CG_MRAC_DOMAINS``, else 1-100.
+
+    Raises ValueError naming what is wrong with the text.
+    """
+    source = 'range' if text is not None else DOMAIN_RANGE_VAR
+    text = os.environ.get(DOMAIN_RANGE_VAR, '') if text is None else text
+    if not text.strip():
+        return DOMAIN_IDS
+    lo, sep, hi = text.strip().partition('-')
+    if not (sep and lo.strip().isdigit() and hi.strip().isdigit()
+            and int(lo) <= int(hi) <= _MAX_DOMAIN):
+        raise ValueError(f'{source} {text!r}: expected LO-HI, two ROS_DOMAIN_IDs with '
+                         f'0 <= LO <= HI <= {_MAX_DOMAIN} (e.g. 1-100)')
+    return range(int(lo), int(hi) + 1)
+
+
 #: Topics that only a cg-mrac graph's own nodes publish.
 GRAPH_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/output')
 #: A node killed without goodbye stays listed until its DDS lease expires (4 s with
@@ -55,12 +88,12 @@ def domain_id() -> int:
     return int(text) if text.isdigit() else 0
 
 
-def claim_domain_id(exclude: frozenset[int] = frozenset()) -> int:
+def claim_domain_id(exclude: frozenset[int] = frozenset(), ids: range | None = None) -> int:
     """
-    Return a domain ID in ``DOMAIN_IDS`` locked for this process until it exits.
+    Return a domain ID in ``ids`` (default ``domain_range()``), locked until this process exits.
 
     The same ID on a second call (unless it is in ``exclude``: then the next free one, the
-    excluded one released). Raises RuntimeError when every ID is taken.
+    excluded one released). Raises ``NoFreeDomain`` when every ID is taken.
     """
     for held in list(_LOCKS):
         if held not in exclude:
@@ -68,7 +101,7 @@ def claim_domain_id(exclude: frozenset[int] = frozenset()) -> int:
         release_domain_id(held)
     lock_dir = os.path.join(tempfile.gettempdir(), 'cg_mrac_domains')
     os.makedirs(lock_dir, exist_ok=True)
-    ids = list(DOMAIN_IDS)
+    ids = list(domain_range() if ids is None else ids)
     start = os.getpid() % len(ids)
     for i in range(len(ids)):
         domain = ids[(start + i) % len(ids)]
@@ -82,7 +115,10 @@ def claim_domain_id(exclude: frozenset[int] = frozenset()) -> int:
             continue
         _LOCKS[domain] = handle  # held until this process exits (or released)
         return domain
-    raise RuntimeError(f'no free ROS_DOMAIN_ID in {ids[0]}..{ids[-1]} on this machine')
+    raise NoFreeDomain(f'no free ROS_DOMAIN_ID in {ids[0]}..{ids[-1]}: every one is held by '
+                       f'another cg-mrac run on this machine (lock files in {lock_dir}); give a '
+                       f'wider range ({DOMAIN_RANGE_VAR}=LO-HI or --domain-range LO-HI) or an '
+                       'ID yourself (--domain N)')
 
 
 def release_domain_id(domain: int) -> None:
@@ -93,26 +129,34 @@ def release_domain_id(domain: int) -> None:
 
 
 def _graph_items(node) -> list[str]:
+    """List what of a graph ``node`` sees: graph node names (not the recorder), publishers."""
+    from cg_common.ros_node import admitted
+
     names = [n for n, _ in node.get_node_names_and_namespaces()]
-    items = [f'node /{n}' for n in NODE_NAMES.values() if n in names]
-    items += [f'{node.count_publishers(t)} publisher(s) on {t}' for t in GRAPH_TOPICS
-              if node.count_publishers(t)]
+    items = [f'node /{n}' for n in NODE_NAMES.values()
+             if n in names and n != NODE_NAMES['recorder']]
+    for topic in GRAPH_TOPICS:
+        ours = sum(admitted(i.qos_profile) for i in node.get_publishers_info_by_topic(topic))
+        if ours:
+            items.append(f'{ours} publisher(s) on {topic}')
     return items
 
 
-def find_graph(discovery_s: float = 1.0, grace_s: float = GHOST_GRACE_S) -> list[str]:
+def find_graph(discovery_s: float = 1.0, grace_s: float = GHOST_GRACE_S) -> dict:
     """
-    List what of a cg-mrac graph is on the current ROS domain ([] if nothing).
+    Return ``{'graph': [...], 'recorder': bool}``: what of a cg-mrac graph is on the domain.
 
     Watches the domain for ``discovery_s`` (DDS discovery). A graph whose plant is stepping
     (/plant/state samples arrive) is there: listed at once. Names and publishers alone may be
     the ghosts of killed nodes, which go when their lease expires: they are listed only if still
-    there ``grace_s`` later.
+    there ``grace_s`` later. ``recorder``: a node named recorder is on the domain (alone it is
+    no graph: a recorder started by hand for the next run).
     """
+    from cg_common.ros_node import subscriber_qos
     import rclpy
     from rclpy.context import Context
+    from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
 
@@ -122,8 +166,11 @@ def find_graph(discovery_s: float = 1.0, grace_s: float = GHOST_GRACE_S) -> list
         node = rclpy.create_node(f'cg_mrac_domain_check_{os.getpid()}', context=context,
                                  enable_rosout=False, start_parameter_services=False)
         samples: list[bytes] = []
+        # A graph's plant only (its QoS): a neighbour's /plant/state samples are no graph.
         node.create_subscription(JointState, '/plant/state', samples.append,
-                                 QoSProfile(depth=10), raw=True)
+                                 subscriber_qos('/plant/state', newest_only=True), raw=True,
+                                 event_callbacks=SubscriptionEventCallbacks(
+                                     incompatible_qos=lambda _info: None))
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
 
@@ -142,15 +189,16 @@ def find_graph(discovery_s: float = 1.0, grace_s: float = GHOST_GRACE_S) -> list
             items = look(grace_s, until_empty=True)
         if samples:
             items = ['/plant/state samples arriving (a graph is running)'] + items
+        recorder = NODE_NAMES['recorder'] in {n for n, _ in node.get_node_names_and_namespaces()}
         executor.shutdown()
         node.destroy_node()
-        return items
+        return {'graph': items, 'recorder': recorder}
     finally:
         rclpy.try_shutdown(context=context)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m cg_bringup.domain --check``: print ``find_graph()`` as a JSON list."""
+    """``python -m cg_bringup.domain --check``: print ``find_graph()`` as a JSON object."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--check', action='store_true', required=True)
     parser.add_argument('--discovery-s', type=float, default=1.0)

@@ -19,7 +19,7 @@ Usage::
 
     supervisor [--params FILE] [--scenario NAME] [--set node.key=value ...] [--no-mrac]
                [--no-reference] [--mode lockstep|realtime] [--duration-s S] [--record BAG_DIR]
-               [--log-dir DIR] [--timeout-s S] [--domain auto|N]
+               [--log-dir DIR] [--timeout-s S] [--domain auto|N] [--domain-range LO-HI]
 
 Each node runs as its own OS process (own process group) with the one merged parameter file and
 a run id of its own run (``run_id``), its output in ``<log-dir>/<node>.log``. Before anything
@@ -33,8 +33,9 @@ ready, and is stopped last; a recording that ended uncleanly is reindexed.
 
 Exit codes (``cg_common.exit_codes``, docs/faults.md): 0 run complete, 1 a node died whose loss
 ends the run (recorder, or respawns used up), 2 bad parameters, 3 baseline lost, 4 graph
-incomplete, 5 another graph on the domain, 6 the recorder's disk is full, 124 wall-time limit,
-128 + signal number when interrupted.
+incomplete, 5 another graph on the domain, 6 the recorder's disk is full, 7 the recorder could
+not write, 8 ``--domain auto`` found no free domain, 124 wall-time limit, 128 + signal number
+when interrupted.
 """
 from __future__ import annotations
 
@@ -50,13 +51,15 @@ import sys
 import time
 from typing import Any, Iterable, Mapping
 
-from cg_bringup.domain import claim_domain_id, domain_id, GHOST_GRACE_S
+from cg_bringup.domain import (claim_domain_id, domain_id, domain_range, GHOST_GRACE_S,
+                               NoFreeDomain)
 from cg_bringup.graph import (build_params, END_RUN, find_share_file, graph_nodes, node_command,
                               NODE_PARAMETERS, NodeSpec, RECORDER, RESPAWN, write_params)
 from cg_common.cli import OneLineParser
 from cg_common.errors import ParameterError
-from cg_common.exit_codes import (EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_NODE_DIED,
-                                  EXIT_OTHER_GRAPH, EXIT_TIMEOUT, EXIT_WRITE_ERROR)
+from cg_common.exit_codes import (EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_NO_FREE_DOMAIN,
+                                  EXIT_NODE_DIED, EXIT_OTHER_GRAPH, EXIT_TIMEOUT,
+                                  EXIT_WRITE_ERROR)
 from cg_common.interfaces import NODE_NAMES
 from cg_common.run_source import new_run_id
 from cg_sim.scenario import Scenario
@@ -67,8 +70,12 @@ __all__ = ['EXIT_NODE_DIED', 'EXIT_TIMEOUT', 'Supervisor', 'check_domain', 'main
 STOP_GRACE_S = 5.0
 RECORDER_READY_TIMEOUT_S = 60.0
 RECORDER_DRAIN_S = 1.0
-#: A node's own verdict that the supervisor passes on instead of the policy's exit code.
-_PASSED_ON = (EXIT_BAD_PARAMETERS, EXIT_OTHER_GRAPH, EXIT_DISK_FULL, EXIT_WRITE_ERROR)
+#: A node's own verdict that the supervisor passes on instead of the policy's exit code, and what
+#: it means for the run (a respawn would meet the same verdict).
+_PASSED_ON = {EXIT_BAD_PARAMETERS: 'its parameters were refused: a respawn would be refused too',
+              EXIT_OTHER_GRAPH: 'another cg-mrac graph is on the domain',
+              EXIT_DISK_FULL: "the recorder's disk is full",
+              EXIT_WRITE_ERROR: 'the recorder could not write'}
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 _PR_SET_PDEATHSIG = 1
 
@@ -108,8 +115,12 @@ def node_environment(base: Mapping[str, str] | None = None) -> dict[str, str]:
     return env
 
 
-def check_domain(env: Mapping[str, str]) -> list[str]:
-    """List what of another cg-mrac graph is on the domain of ``env`` (a child process looks)."""
+def check_domain(env: Mapping[str, str]) -> dict:
+    """
+    Look at the domain of ``env`` (a child process looks): ``cg_bringup.domain.find_graph``.
+
+    ``{'graph': [what of another cg-mrac graph is there], 'recorder': a recorder is there}``.
+    """
     out = subprocess.run([sys.executable, '-m', 'cg_bringup.domain', '--check'],
                          env=dict(env), capture_output=True, text=True,
                          timeout=30 + GHOST_GRACE_S)
@@ -204,11 +215,20 @@ class Supervisor:
         try:
             if self.check_domain:
                 found = check_domain(self._env)
-                if found:
+                if found['graph']:
                     self.log(f'another cg-mrac graph is on ROS_DOMAIN_ID={domain_id()} '
-                             f'({"; ".join(found)}): not starting. Stop it, or run on another '
-                             'domain (--domain auto, or ROS_DOMAIN_ID=N)')
+                             f'({"; ".join(found["graph"])}): not starting. Stop it, or run on '
+                             'another domain (--domain auto, or ROS_DOMAIN_ID=N)')
                     return EXIT_OTHER_GRAPH
+                if found['recorder'] and self.record is not None:
+                    self.log(f'a recorder is on ROS_DOMAIN_ID={domain_id()} already (started by '
+                             'hand?): --record would start a second node /recorder. Not '
+                             'starting: drop --record to have the plant wait for the recorder '
+                             'there, or stop it')
+                    return EXIT_BAD_PARAMETERS
+                if found['recorder']:
+                    self.log('a recorder started by hand is on the domain: the plant waits for '
+                             'it before step 0, and it records this run')
             if self.record is not None:
                 code = self._start_recorder()
                 if code is not None:
@@ -284,10 +304,15 @@ class Supervisor:
             self.log(f'{spec.name} died (exit code {code}; see {log}) and was respawned '
                      f'{used} times already: stopping the run')
             return spec.exhausted_code
-        result = code if code in _PASSED_ON else spec.exit_code
+        if code in _PASSED_ON:
+            # The node's own verdict (bad parameters, ...): not the policy's reasons (e.g. the
+            # MRAC's "the plant flies on u_bl alone meanwhile", which no longer holds).
+            self.log(f'{spec.name} died (exit code {code}: {_PASSED_ON[code]}; see {log}): '
+                     f'stopping the run (exit code {code})')
+            return code
         self.log(f'{spec.name} died (exit code {code}; see {log}): stopping the run '
-                 f'(exit code {result}: {spec.why or "its loss ends the run"})')
-        return result
+                 f'(exit code {spec.exit_code}: {spec.why or "its loss ends the run"})')
+        return spec.exit_code
 
     def _stop(self, names: list[str]) -> None:
         running = [n for n in names if n in self.procs and self.procs[n].poll() is None]
@@ -399,6 +424,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--domain', type=_domain_arg, metavar='auto|N',
                    help='ROS_DOMAIN_ID of the run: N, or auto = one no other cg-mrac run on '
                    "this machine holds (default: the environment's ROS_DOMAIN_ID)")
+    p.add_argument('--domain-range', metavar='LO-HI',
+                   help='the IDs --domain auto picks from (default: $CG_MRAC_DOMAINS, else '
+                   '1-100)')
     return p
 
 
@@ -406,7 +434,18 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point ``supervisor``."""
     args = _parser().parse_args(argv)
     if args.domain == 'auto':
-        os.environ['ROS_DOMAIN_ID'] = str(claim_domain_id())
+        try:
+            ids = domain_range(args.domain_range)
+            os.environ['ROS_DOMAIN_ID'] = str(claim_domain_id(ids=ids))
+        except ValueError as err:
+            print(f'supervisor: --domain-range: {err}', file=sys.stderr)
+            raise SystemExit(EXIT_BAD_PARAMETERS) from None
+        except NoFreeDomain as err:
+            print(f'supervisor: --domain auto: {err}', file=sys.stderr)
+            raise SystemExit(EXIT_NO_FREE_DOMAIN) from None
+    elif args.domain_range is not None:
+        print('supervisor: --domain-range needs --domain auto', file=sys.stderr)
+        raise SystemExit(EXIT_BAD_PARAMETERS)
     elif args.domain is not None:
         os.environ['ROS_DOMAIN_ID'] = args.domain
     try:

@@ -22,7 +22,8 @@ signal exits 0).
 from __future__ import annotations
 
 __all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_BASELINE_LOST', 'EXIT_DISK_FULL', 'EXIT_GRAPH_INCOMPLETE',
-           'EXIT_NODE_DIED', 'EXIT_OK', 'EXIT_OTHER_GRAPH', 'EXIT_TIMEOUT', 'EXIT_WRITE_ERROR']
+           'EXIT_NODE_DIED', 'EXIT_NO_FREE_DOMAIN', 'EXIT_OK', 'EXIT_OTHER_GRAPH', 'EXIT_TIMEOUT',
+           'EXIT_WRITE_ERROR']
 
 #: The run completed.
 EXIT_OK = 0
@@ -40,5 +41,7 @@ EXIT_OTHER_GRAPH = 5
 EXIT_DISK_FULL = 6
 #: The recorder could not write for another reason: the bag is finished as far as possible.
 EXIT_WRITE_ERROR = 7
+#: ``--domain auto``: every ROS_DOMAIN_ID of the range is held by another run on this machine.
+EXIT_NO_FREE_DOMAIN = 8
 #: The supervisor's wall-time limit was reached.
 EXIT_TIMEOUT = 124
