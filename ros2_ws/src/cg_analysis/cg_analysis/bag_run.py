@@ -25,10 +25,14 @@ closed cleanly or not, messages per topic, missing samples) and the nodes' param
 value in log-time order (``ParameterRecord``: declared = a node's declaration or the recorder's
 snapshot, else a live change).
 
-Only the samples of the bag's own graph are kept: its run id is the ``header.frame_id`` of the
-first /plant/state message, and a sample on any graph topic whose frame_id differs (another graph
-on the same ROS domain) is left out, counted in ``BagRun.foreign_samples`` and named in a notice.
-Bags recorded before run ids existed have an empty frame_id: every sample is kept. The
+Only the samples of the bag's own run are kept (``cg_recording.bag_reader.GraphSamples``, as the
+nodes judge them): its run id is the ``header.frame_id`` of the first /plant/state message that
+is a graph state with a run id, and a sample on any graph topic whose frame_id differs (another
+graph on the same ROS domain, a ``ros2 topic pub``) is left out, counted in
+``BagRun.foreign_samples`` and named in one notice; a sample of the run that is not its topic's
+named vector (other field names, 20 MB) is left out too, counted in ``BagRun.undecodable_samples``
+with one notice (its text capped). Bags recorded before run ids existed have an empty frame_id:
+every sample is kept. The
 /plant/applied ``mrac_ok`` flag of every row is in ``BagRun.mrac_ok`` (MRAC fallback intervals).
 
 Bags recorded before /mrac/output carried ``gain_z``, ``gain_r``, ``dead_zone`` have ``gamma_z``,
@@ -40,7 +44,7 @@ applied (epsilon_n m, m per sample) is not in the bag, and ``dead_zone`` is NaN 
 The graph's JointState named vectors are decoded by ``cg_common.cdr_vector.PositionReader``, the
 nodes' own CDR reader with a fast path for a topic's repeated layout (~10x faster than a generic
 decoder, which matters at 10^6 messages per run); the tests check it against rosbags and
-mcap_ros2 on every message. Problems raise ``BagError`` naming the file.
+mcap_ros2 on every message. A bag that cannot be read raises ``BagError`` naming the file.
 """
 from __future__ import annotations
 
@@ -48,10 +52,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from cg_common.cdr_vector import MessageError, PositionReader, read_frame_id
 from cg_common.interfaces import FIELDS
 from cg_mrac.laws import LAWS
-from cg_recording.bag_reader import BagError, BagInfo, find_mcap, iter_mcap
+from cg_recording.bag_reader import BagError, BagInfo, find_mcap, GraphSamples, iter_mcap
 from cg_sim.simulator import SimResult
 import numpy as np
 
@@ -88,6 +91,7 @@ class BagRun:
     run_id : the ``header.frame_id`` of the bag's first /plant/state message (its graph's run
         id; '' in bags recorded before run ids existed, and then every sample is kept).
     foreign_samples : per topic, the messages left out because their frame_id is another run's.
+    undecodable_samples : per topic, the run's messages left out because they do not decode.
     mrac_ok : the /plant/applied ``mrac_ok`` flag per row of ``result`` (True: u_ad applied).
     mrac_in_run : the run had an MRAC (plant parameter ``mrac_enabled``, else any /mrac/output
         sample or mrac_ok = 1); False for a baseline-only run, where mrac_ok is 0 throughout.
@@ -100,6 +104,7 @@ class BagRun:
     name: str = ''
     run_id: str = ''
     foreign_samples: dict[str, int] = field(default_factory=dict)
+    undecodable_samples: dict[str, int] = field(default_factory=dict)
     mrac_ok: np.ndarray | None = None
     mrac_in_run: bool = False
     parameter_history: list[ParameterRecord] = field(default_factory=list)
@@ -134,27 +139,16 @@ def read_bag(path: str | Path) -> BagRun:
     by_frame: dict[str, dict[bytes, dict[int, np.ndarray]]] = {t: {} for t in FIELDS}
     history: list[ParameterRecord] = []
     undecodable = 0
-    layouts: dict[tuple[str, bytes], PositionReader] = {}
-    frame_counts: dict[tuple[str, bytes], int] = {}
-    run_frame: bytes | None = None
+    samples = GraphSamples(FIELDS, LEGACY_FIELDS)
     typestore = None
     try:
         for channel, log_ns, data in iter_mcap(mcap_path, info):
             topic = channel.topic
             if topic in by_frame:
-                frame = read_frame_id(data)
-                if run_frame is None and topic == '/plant/state':
-                    run_frame = frame
-                layout = layouts.get((topic, frame))
-                if layout is None:
-                    layout = layouts[(topic, frame)] = PositionReader(
-                        FIELDS[topic], LEGACY_FIELDS.get(topic, FIELDS[topic]))
-                try:
-                    t_ns, pos = layout.read(data)
-                except MessageError as err:
-                    raise BagError(f'{mcap_path}: undecodable {topic} message: {err}') from err
-                by_frame[topic].setdefault(frame, {})[t_ns] = pos
-                frame_counts[(topic, frame)] = frame_counts.get((topic, frame), 0) + 1
+                got = samples.read(topic, data)
+                if got is not None:
+                    frame, t_ns, pos = got
+                    by_frame[topic].setdefault(frame, {})[t_ns] = pos
             elif topic == '/parameter_events':
                 typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
                 try:
@@ -163,7 +157,7 @@ def read_bag(path: str | Path) -> BagRun:
                     undecodable += 1
                     if undecodable == 1:
                         info.notices.append(f'{mcap_path.name}: undecodable /parameter_events '
-                                            f'message(s) left out ({err})')
+                                            f'message(s) left out ({str(err)[:200]})')
                     continue
                 node = ev.node.lstrip('/')
                 for declared, group in ((True, ev.new_parameters), (False, ev.changed_parameters)):
@@ -176,15 +170,12 @@ def read_bag(path: str | Path) -> BagRun:
     params: dict[str, dict[str, Any]] = {}
     for rec in history:
         params.setdefault(rec.node, {})[rec.name] = rec.value
-    run_frame = run_frame or b''
+    run_frame = samples.run_frame
     vectors = _own_samples(by_frame, run_frame)
-    foreign = {t: n for (t, f), n in frame_counts.items() if run_frame and f != run_frame}
+    foreign = samples.foreign
     run_id = run_frame.decode('utf-8', 'replace')
-    if foreign:
-        info.notices.append(
-            f'{mcap_path.name}: left out {sum(foreign.values())} message(s) of other graphs '
-            f'(frame_id other than the run id {run_id!r}): '
-            + ', '.join(f'{t} {n}' for t, n in foreign.items()))
+    info.notices.extend(samples.notices(mcap_path.name))
+    layouts = samples.layouts
     legacy = any(lay.matched == LEGACY_FIELDS[topic] for (topic, _), lay in layouts.items()
                  if topic in LEGACY_FIELDS)
     result, mrac_ok = _assemble(vectors, info, mcap_path)
@@ -194,8 +185,8 @@ def read_bag(path: str | Path) -> BagRun:
     in_run = bool(enabled) if enabled is not None else bool(
         vectors['/mrac/output'] or np.any(mrac_ok))
     return BagRun(result=result, info=info, params=params, name=path.name, run_id=run_id,
-                  foreign_samples=foreign, mrac_ok=mrac_ok, mrac_in_run=in_run,
-                  parameter_history=history)
+                  foreign_samples=foreign, undecodable_samples=samples.undecodable,
+                  mrac_ok=mrac_ok, mrac_in_run=in_run, parameter_history=history)
 
 
 def _own_samples(by_frame: dict[str, dict[bytes, dict[int, np.ndarray]]],

@@ -22,17 +22,29 @@ its last complete chunk; ``BagInfo`` collects the bag's facts on the way (closed
 messages per topic, channels, notices). Anything that is not a readable rosbag2 MCAP raises
 ``BagError`` naming the file and the problem. Replay and reindex read bags with this;
 ``cg_analysis.bag_run`` turns one into run data.
+
+``GraphSamples`` decides which of a bag's graph samples are the run's own, as the nodes do:
+the run id is the header.frame_id of the first /plant/state message that is a graph state with a
+run id; a sample with another frame_id (another graph, a ``ros2 topic pub``) is foreign, one of the
+run that does not decode as its topic's named vector (other names, another length, 20 MB) is
+undecodable. Both are left out and counted, each kind with one line of notice (its text capped in
+length), and the rest of the bag is read: ``analyse`` and ``replay`` use it.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 import struct
-from typing import Iterator
+from typing import Iterator, Mapping, Sequence
 
+from cg_common.cdr_vector import MessageError, PositionReader, read_frame_id
+import numpy as np
 import yaml
 
-__all__ = ['BagError', 'BagInfo', 'ChannelInfo', 'find_mcap', 'iter_mcap']
+__all__ = ['BagError', 'BagInfo', 'ChannelInfo', 'GraphSamples', 'find_mcap', 'iter_mcap']
+
+#: The longest notice text taken from a message (an error naming 10^6 names would be 10 MB).
+NOTICE_CHARS = 240
 
 
 class BagError(ValueError):
@@ -177,3 +189,99 @@ def _read_records(mcap_path: Path, info: BagInfo):
     """Yield (topic, type, log_time, data) in file order (``iter_mcap`` without the channel)."""
     for channel, log_time, data in iter_mcap(mcap_path, info):
         yield channel.topic, channel.type_name, log_time, data
+
+
+def _capped(text: str, limit: int = NOTICE_CHARS) -> str:
+    return text if len(text) <= limit else text[:limit] + f'... ({len(text)} characters)'
+
+
+class GraphSamples:
+    """
+    Decode a bag's graph samples and tell the run's own from the rest (module docstring).
+
+    Parameters
+    ----------
+    fields : mapping topic -> field names
+        The graph's named vectors (``cg_common.interfaces.FIELDS``).
+    alternatives : mapping topic -> field names, optional
+        Other names a topic's samples may hold (older bags), as many as ``fields``.
+
+    ``read(topic, data)`` returns ``(frame_id, t_ns, values)`` or None (undecodable); once the
+    bag is read, ``run_frame`` is the run id (b'' for bags without run ids: every sample is the
+    run's), ``own(frame)`` says whether a sample is the run's, and ``foreign`` /
+    ``undecodable`` count what is left out per topic.
+    """
+
+    def __init__(self, fields: Mapping[str, Sequence[str]],
+                 alternatives: Mapping[str, Sequence[str]] | None = None) -> None:
+        self._fields = fields
+        self._alternatives = alternatives or {}
+        self.layouts: dict[tuple[str, bytes], PositionReader] = {}
+        self._state_frames: list[bytes] = []
+        self._decoded: dict[tuple[str, bytes], int] = {}
+        self._bad: dict[tuple[str, bytes], int] = {}
+        self._first_error: dict[bytes, str] = {}
+
+    def read(self, topic: str, data: bytes) -> tuple[bytes, int, np.ndarray] | None:
+        """Return (frame_id, stamp ns, values) of a graph topic's sample, None if undecodable."""
+        frame = read_frame_id(data)
+        layout = self.layouts.get((topic, frame))
+        if layout is None:
+            layout = self.layouts[(topic, frame)] = PositionReader(
+                self._fields[topic], self._alternatives.get(topic, self._fields[topic]))
+        try:
+            t_ns, values = layout.read(data)
+        except MessageError as err:
+            self._bad[(topic, frame)] = self._bad.get((topic, frame), 0) + 1
+            self._first_error.setdefault(frame, _capped(f'{topic}: {err}'))
+            return None
+        self._decoded[(topic, frame)] = self._decoded.get((topic, frame), 0) + 1
+        if topic == '/plant/state' and frame not in self._state_frames:
+            self._state_frames.append(frame)
+        return frame, t_ns, values
+
+    @property
+    def run_frame(self) -> bytes:
+        """Return the run id: the first graph state's non-empty frame_id (b'': none has one)."""
+        return next((f for f in self._state_frames if f), b'')
+
+    def own(self, frame: bytes) -> bool:
+        """Return True for a sample of the run (every sample when the bag has no run ids)."""
+        run = self.run_frame
+        return not run or frame == run
+
+    @property
+    def foreign(self) -> dict[str, int]:
+        """Return, per topic, the samples of other frame_ids (decodable or not) left out."""
+        out: dict[str, int] = {}
+        if self.run_frame:
+            for counts in (self._decoded, self._bad):
+                for (topic, frame), n in counts.items():
+                    if frame != self.run_frame:
+                        out[topic] = out.get(topic, 0) + n
+        return out
+
+    @property
+    def undecodable(self) -> dict[str, int]:
+        """Return, per topic, the run's samples that did not decode (left out)."""
+        out: dict[str, int] = {}
+        for (topic, frame), n in self._bad.items():
+            if self.own(frame):
+                out[topic] = out.get(topic, 0) + n
+        return out
+
+    def notices(self, name: str) -> list[str]:
+        """One line per kind of sample left out (``name``: the file, for the text)."""
+        out = []
+        run_id = self.run_frame.decode('utf-8', 'replace')
+        if self.foreign:
+            out.append(f'{name}: left out {sum(self.foreign.values())} message(s) of other graphs '
+                       f'or senders (frame_id other than the run id {run_id!r}): '
+                       + ', '.join(f'{t} {n}' for t, n in self.foreign.items()))
+        if self.undecodable:
+            first = next(e for f, e in self._first_error.items() if self.own(f))
+            out.append(f'{name}: left out {sum(self.undecodable.values())} undecodable '
+                       'message(s) of this run (not the topic\'s named vector): '
+                       + ', '.join(f'{t} {n}' for t, n in self.undecodable.items())
+                       + f'; the first: {first}')
+        return out

@@ -23,9 +23,11 @@ Usage::
 
 The pip path has no ``ros2 bag play``; this is its small counterpart. The recorded bytes go out
 unchanged (header.frame_id included), with the QoS the original publishers offered (the channel's
-``offered_qos_profiles``). ``--topics`` selects topics; ``--clock HZ`` publishes /clock with the
-playback time at HZ (the recorded /clock is then left out); ``--wait-subscribers N`` holds
-playback until every replayed topic has N subscribers (``--wait-timeout-s``, default 30 s).
+``offered_qos_profiles``); the graph's per-step topics also offer the graph's liveliness lease
+(``cg_common.interfaces.GRAPH_LEASE_S``), as the graph's nodes do, so that graph nodes take them.
+``--topics`` selects topics; ``--clock HZ`` publishes /clock with the playback time at HZ (the
+recorded /clock is then left out); ``--wait-subscribers N`` holds playback until every replayed
+topic has N subscribers (``--wait-timeout-s``, default 30 s).
 
 Timed (default): messages go out in log-time order, spaced as recorded divided by ``--rate``
 (``--rate 0``: as fast as possible). Flow control: after every ``--ack-every`` messages of a topic
@@ -72,8 +74,10 @@ from typing import Iterator
 
 from cg_common.cdr_vector import read_stamp
 from cg_common.install_paths import find_share_file
+from cg_common.interfaces import ADMITTED_TOPICS, FIELDS, GRAPH_LEASE_S
+from cg_common.ros_node import graph_dds_defaults
 from cg_common.ros_qos import qos_profile
-from cg_recording.bag_reader import BagError, BagInfo, find_mcap, iter_mcap
+from cg_recording.bag_reader import BagError, BagInfo, find_mcap, GraphSamples, iter_mcap
 from cg_recording.msg_definition import has_leading_stamp
 from cg_recording.recorder_node import message_class
 import rclpy
@@ -98,9 +102,14 @@ ACK_TIMEOUT_S = 5.0
 #: Fast DDS writer heartbeat of the replay's own publishers: an acknowledgement round takes
 #: ~1 heartbeat (default 3 s, which would make acknowledgement-paced replay crawl).
 _WRITER_PROFILE = """  <data_writer profile_name="cg_bringup_replay" is_default_profile="true">
+    <qos>
+      <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      <data_sharing><kind>OFF</kind></data_sharing>
+    </qos>
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod>
     </times>
+    <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
   </data_writer>
 """
 _EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8"?>\n'
@@ -170,9 +179,9 @@ class Replay:
     notices: list[str]
 
 
-def offered_profile(qos_yaml: str) -> QoSProfile:
+def offered_profile(qos_yaml: str, lease_s: float | None = None) -> QoSProfile:
     """
-    Return the publisher QoS for a channel's ``offered_qos_profiles``.
+    Return the publisher QoS for a channel's ``offered_qos_profiles`` (and liveliness lease).
 
     The first offer is used (reliable, volatile when the bag holds none). Discovery does not
     report the publisher's history depth (bags hold 0), so the replay keeps 1000 samples.
@@ -189,7 +198,7 @@ def offered_profile(qos_yaml: str) -> QoSProfile:
     # an older bag): only best effort and transient local are taken over from it.
     rel = 'best_effort' if first.get('reliability') == 'best_effort' else 'reliable'
     dur = 'transient_local' if first.get('durability') == 'transient_local' else 'volatile'
-    return qos_profile(rel, dur, depth)
+    return qos_profile(rel, dur, depth, lease_s=lease_s)
 
 
 def load_bag(bag: Path, topics: list[str] | None = None, *, drop_clock: bool = False,
@@ -200,18 +209,33 @@ def load_bag(bag: Path, topics: list[str] | None = None, *, drop_clock: bool = F
     A corrupt or foreign file is a ``BagError`` (nothing was sent); a file cut by SIGKILL is
     replayed up to its last complete chunk, with a notice. ``stamped``: every chosen topic must
     start with a Header or a builtin_interfaces/Time (lock-step groups by that stamp).
+
+    On the graph's per-step topics only the run's own samples are replayed, as the nodes would
+    take them (``bag_reader.GraphSamples``): another run's or a neighbour's samples and ones that
+    are not their topic's named vector are left out, counted in one notice each.
     """
     mcap_path = find_mcap(bag)
     info = BagInfo(path=Path(bag), mcap_path=mcap_path, closed_cleanly=False)
     wanted = set(topics) if topics else None
     messages = []
+    samples = GraphSamples(FIELDS)
+    frames: list[bytes | None] = []  # per message: its frame_id on a graph topic, else None
     try:
         for channel, log_time, data in iter_mcap(mcap_path, info):
             if (wanted is None or channel.topic in wanted) and not (
                     drop_clock and channel.topic == '/clock'):
+                frame = None
+                if channel.topic in FIELDS:
+                    got = samples.read(channel.topic, data)
+                    if got is None:
+                        continue  # undecodable: counted by ``samples``
+                    frame = got[0]
                 messages.append((channel.topic, log_time, bytes(data)))
+                frames.append(frame)
     except OSError as err:
         raise BagError(f'{mcap_path}: cannot read ({err.strerror or err})') from err
+    messages = [m for m, frame in zip(messages, frames) if frame is None or samples.own(frame)]
+    info.notices.extend(samples.notices(mcap_path.name))
     channels = info.channels
     chosen = set(wanted) if wanted is not None else set(channels)
     if drop_clock:
@@ -292,7 +316,9 @@ class _Player:
         self.node = rclpy.create_node('replay')
         self.content = content
         self.pubs = {t: self.node.create_publisher(message_class(content.types[t]), t,
-                                                   offered_profile(content.qos[t]))
+                                                   offered_profile(content.qos[t], lease_s=(
+                                                       GRAPH_LEASE_S if t in ADMITTED_TOPICS
+                                                       else None)))
                      for t in content.types}
         self.clock_pub = (self.node.create_publisher(Clock, '/clock', 10) if clock_hz > 0
                           else None)
@@ -492,6 +518,7 @@ def replay(bag: Path, *, rate: float | None = None, topics: list[str] | None = N
     wall0 = time.monotonic()
     try:
         with _fast_acknowledgements():
+            graph_dds_defaults()
             try:
                 rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             except Exception as err:  # noqa: BLE001 - rcl's error for bad --ros-args
