@@ -79,17 +79,20 @@ class Run:
     mrac_ok: np.ndarray | None = None
     run_id: str = ''
     foreign_samples: dict[str, int] = field(default_factory=dict)
+    undecodable_samples: dict[str, int] = field(default_factory=dict)
     nominal: Nominal | None = None
     warnings: list[str] = field(default_factory=list)
 
 
 @dataclass
 class Analysis:
-    """What ``analyse`` wrote."""
+    """What ``analyse`` wrote: files, the figures' titles, and why a figure was not written."""
 
     metrics: list[RunMetrics]
     files: dict[str, Path]
     notices: list[str]
+    titles: dict[str, str] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
 
 
 def _sim_scenario(name: str, dt_s: float | None, duration_s: float | None) -> Scenario:
@@ -110,7 +113,8 @@ def load_runs(bags: list[Path], sims: list[str] = (), labels: list[str] = (), *,
         nominal, warnings = nominal_from_bag(br.result, br.parameter_history, str(bag))
         runs.append(Run(br.name or str(bag), br.result, str(bag), list(br.info.notices),
                         br.info.closed_cleanly, br.mrac_ok if br.mrac_in_run else None,
-                        br.run_id, dict(br.foreign_samples), nominal, warnings))
+                        br.run_id, dict(br.foreign_samples), dict(br.undecodable_samples),
+                        nominal, warnings))
     for name in sims:
         sc = _sim_scenario(name, dt_s, duration_s)
         res = simulate(sc)
@@ -132,6 +136,9 @@ def _source_line(run: Run) -> str:
     if run.foreign_samples:
         extra.append(f'{sum(run.foreign_samples.values())} samples of other graphs left out: '
                      + ', '.join(f'{t} {n}' for t, n in run.foreign_samples.items()))
+    if run.undecodable_samples:
+        extra.append(f'{sum(run.undecodable_samples.values())} undecodable samples left out: '
+                     + ', '.join(f'{t} {n}' for t, n in run.undecodable_samples.items()))
     return f'- {run.name}: {run.source}' + (f' ({"; ".join(extra)})' if extra else '')
 
 
@@ -180,27 +187,58 @@ def analyse(runs: list[Run], out: Path, *, fig2: bool = True) -> Analysis:
         'sources': {r.name: r.source for r in runs}, 'notices': notices, 'warnings': warnings,
         'nominal': {r.name: _nominal_json(r.nominal, m.dt_s) for r, m in zip(runs, metrics)},
         'run_ids': {r.name: r.run_id for r in runs if r.run_id},
-        'foreign_samples': {r.name: r.foreign_samples for r in runs if r.foreign_samples}})
+        'foreign_samples': {r.name: r.foreign_samples for r in runs if r.foreign_samples},
+        'undecodable_samples': {r.name: r.undecodable_samples for r in runs
+                                if r.undecodable_samples}})
+    by_id = {id(r): m for r, m in zip(runs, metrics)}
+    adaptive = next((r for r, m in zip(runs, metrics) if m.mrac_active), None)
+    baseline = next((r for r, m in zip(runs, metrics) if not m.mrac_active), None)
+    titles, skipped = _figure_plan(runs, metrics, adaptive, baseline, fig2)
+    summary['figures'] = {'titles': titles, 'not_written': skipped}
     files['metrics.json'] = figures.write_atomic(out / 'metrics.json',
                                                  json.dumps(summary, indent=2) + '\n')
     if fig2:
         fig2_runs = {label: simulate(get_scenario(name)) for label, name in FIG2_SCENARIOS.items()}
         files['figure2.png'] = figures.figure2(fig2_runs, out / 'figure2.png')
-    by_id = {id(r): m for r, m in zip(runs, metrics)}
-    adaptive = next((r for r, m in zip(runs, metrics) if m.mrac_active), None)
-    baseline = next((r for r, m in zip(runs, metrics) if not m.mrac_active), None)
-    if adaptive is not None and baseline is not None:
+    if 'figure3.png' in titles:
         files['figure3.png'] = figures.figure3(adaptive.result, baseline.result,
                                                out / 'figure3.png',
                                                nominal=nominals[id(adaptive)],
                                                labels=(adaptive.name, baseline.name),
                                                fallbacks=by_id[id(adaptive)].mrac_fallbacks)
-    if len(runs) >= 2:
+    if 'comparison.png' in titles:
         files['comparison.png'] = figures.comparison(
             runs[0].result, runs[1].result, out / 'comparison.png',
             labels=(runs[0].name, runs[1].name),
             fallbacks=(metrics[0].mrac_fallbacks, metrics[1].mrac_fallbacks))
-    return Analysis(metrics, files, notices + warnings)
+    return Analysis(metrics, files, notices + warnings, titles, skipped)
+
+
+def _figure_plan(runs: list[Run], metrics: list[RunMetrics], adaptive: Run | None,
+                 baseline: Run | None, fig2: bool) -> tuple[dict[str, str], dict[str, str]]:
+    """Return (file -> title of each figure to write, file -> why it is not written)."""
+    titles: dict[str, str] = {}
+    skipped: dict[str, str] = {}
+    if fig2:
+        titles['figure2.png'] = ('Figure 2: alpha step response, baseline only, c.g. positions '
+                                 '(in-process simulations, not the bags)')
+    else:
+        skipped['figure2.png'] = '--no-fig2'
+    n_adaptive = sum(m.mrac_active for m in metrics)
+    if adaptive is not None and baseline is not None:
+        titles['figure3.png'] = figures.figure3_title(adaptive.result)
+    else:
+        skipped['figure3.png'] = (
+            'needs a run with the MRAC active and one of baseline only; given '
+            f'{n_adaptive} with and {len(runs) - n_adaptive} without (add e.g. a --no-mrac '
+            'bag or --sim fig2_aft)')
+    if len(runs) >= 2:
+        a, b = figures.comparison_titles(runs[0].result, runs[1].result,
+                                         (runs[0].name, runs[1].name))
+        titles['comparison.png'] = f'{a} | {b}'
+    else:
+        skipped['comparison.png'] = f'needs two runs; given {len(runs)}'
+    return titles, skipped
 
 
 def _out_problem(out: Path) -> str | None:
@@ -275,7 +313,10 @@ def main(argv: list[str] | None = None) -> int:
         return 3
     print(metrics_table(result.metrics, steps=False))
     for name, path in result.files.items():
-        print(f'wrote {path}')
+        title = result.titles.get(name)
+        print(f'wrote {path}' + (f' ({title})' if title else ''))
+    for name, why in result.skipped.items():
+        print(f'not written: {name}: {why}')
     return 0
 
 

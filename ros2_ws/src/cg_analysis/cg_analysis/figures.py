@@ -125,6 +125,36 @@ def figure2(runs: Mapping[str, SimResult], path: str | Path) -> Path:
     return _save(fig, path)
 
 
+def cg_text(res: SimResult) -> str:
+    """
+    Return the run's c.g. position for a title: ``aft c.g. (s = 1)``, ``c.g. s = 0 -> 1``, ...
+
+    From the c.g. position s the run recorded (0 forward, 1 aft); a run whose s moved is named by
+    its first and last value.
+    """
+    s = np.asarray(res.s, dtype=float)
+    s = s[np.isfinite(s)]
+    if not s.size:
+        return 'c.g. not recorded'
+    first, last = float(s[0]), float(s[-1])
+    if np.ptp(s) > 1e-9:
+        return f'c.g. s = {first:g} -> {last:g}'
+    names = {0.0: 'forward', 0.5: 'middle', 1.0: 'aft'}
+    name = names.get(round(first, 9))
+    return f'{name} c.g. (s = {first:g})' if name else f'c.g. s = {first:g}'
+
+
+def figure3_title(adaptive: SimResult) -> str:
+    """Return the title of Figure 3 for the adaptive run ``adaptive`` (its c.g. named)."""
+    return f'Figure 3: {cg_text(adaptive)}, adaptive vs baseline only'
+
+
+def comparison_titles(a: SimResult, b: SimResult,
+                      labels: tuple[str, str]) -> tuple[str, str]:
+    """Return the column titles of ``comparison``: each run's label and c.g."""
+    return tuple(f'{label}: {cg_text(res)}' for res, label in zip((a, b), labels))
+
+
 def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
             nominal: np.ndarray | None = None,
             labels: tuple[str, str] = ('adaptive', 'baseline only'),
@@ -141,7 +171,7 @@ def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
         a0.plot(adaptive.t, nominal * _DEG, color='0.55', lw=1.0, label='nominal (forward c.g.)')
     a0.plot(baseline.t, baseline.alpha * _DEG, color='tab:red', lw=1.0, label=labels[1])
     a0.plot(adaptive.t, adaptive.alpha * _DEG, color='tab:blue', lw=1.2, label=labels[0])
-    a0.set(ylabel='alpha (deg)', title='Figure 3: aft c.g., adaptive vs baseline only')
+    a0.set(ylabel='alpha (deg)', title=figure3_title(adaptive))
     a1.plot(adaptive.t, adaptive.K_z[:, 0], label='K_alpha')
     a1.plot(adaptive.t, adaptive.K_z[:, 1], label='K_alphadot')
     a1.plot(adaptive.t, adaptive.K_r, label='K_r')
@@ -171,7 +201,8 @@ def comparison(a: SimResult, b: SimResult, path: str | Path,
     """
     fig, axes = plt.subplots(4, 2, figsize=(12.0, 9.0), sharex='col', sharey='row',
                              constrained_layout=True)
-    for col, (res, label) in enumerate(zip((a, b), labels)):
+    titles = comparison_titles(a, b, labels)
+    for col, (res, label) in enumerate(zip((a, b), titles)):
         ax = axes[:, col]
         _shade_fallbacks(ax, fallbacks[col], _dt(res))
         ax[0].plot(res.t, res.r * _DEG, 'k--', lw=0.9, label='r')
