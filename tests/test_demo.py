@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from cg_bringup.demo import main as demo_main
+from cg_bringup.demo import main as demo_main, simulated_error_reduction
 
 pytestmark = pytest.mark.graph
 
@@ -33,3 +33,14 @@ def test_demo_writes_the_run_folder(tmp_path, capsys):
     assert metrics['runs'][0]['mrac_active'] and not metrics['runs'][1]['mrac_active']
     assert '| metric | unit | adaptive (graph) | baseline only (graph) |' in \
         (run_dir / 'metrics.md').read_text()
+
+
+def test_the_demos_error_reduction_is_the_readmes_7_6x(tmp_path):
+    """
+    README: "same through the recorded node graph (dt 10 ms, ...) 7.6 x": the demo's defaults
+    (200 s, 10 ms), flown in-process; the graph's bags hold exactly these runs (the test above
+    checks bags = simulation in every demo), so this is the figure the demo prints.
+    """
+    ratio = simulated_error_reduction()
+    assert ratio >= 5.0  # the paper's requirement
+    assert round(ratio, 1) == 7.6, ratio

@@ -36,7 +36,7 @@ def test_graph_matches_simulate_over_60_s(tmp_path):
     assert len(t_ns) == n == 60000
     np.testing.assert_array_equal(t_ns, np.arange(n, dtype=np.int64) * dt_ns)
     sim = simulate(scenario)
-    assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
+    assert np.max(np.abs(alpha - sim.alpha)) == 0.0  # bit for bit (README: 0 rad)
     # The adaptation really acted, so the MRAC node's state is part of what matched.
     assert np.max(np.abs(sim.K_r)) > 1e-3
     assert np.max(np.abs(sim.u_ad)) > 1e-4
@@ -52,7 +52,7 @@ def test_graph_with_servo_and_delay_matches_simulate(tmp_path):
     t_ns, alpha = _fly(scenario, tmp_path)
     assert len(t_ns) == scenario.n_steps
     sim = simulate(scenario)
-    assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
+    assert np.max(np.abs(alpha - sim.alpha)) == 0.0  # bit for bit (README: 0 rad)
     plain = simulate(scenario.replace(plant={'servo_enabled': False, 'input_delay_s': 0.0}))
     assert np.max(np.abs(sim.alpha - plain.alpha)) > 1e-3  # the servo and delay acted
 
@@ -69,7 +69,7 @@ def test_graph_with_the_input_aware_law_matches_simulate(tmp_path):
     t_ns, alpha = _fly(scenario, tmp_path)
     assert len(t_ns) == scenario.n_steps
     sim = simulate(scenario)
-    assert np.max(np.abs(alpha - sim.alpha)) <= 1e-9
+    assert np.max(np.abs(alpha - sim.alpha)) == 0.0  # bit for bit (README: 0 rad)
     assert np.max(np.abs(sim.u_ad)) > 1e-4  # it adapted
     # without the input term the same run differs: the record of u_{k-1} mattered
     other = simulate(scenario.replace(law='normalised', mrac=dataclasses.asdict(scenario.mrac)))

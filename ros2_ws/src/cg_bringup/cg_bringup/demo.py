@@ -43,7 +43,8 @@ from cg_sim.scenario import get_scenario, Scenario
 from cg_sim.simulator import simulate
 import numpy as np
 
-__all__ = ['DEFAULT_DT_S', 'compare_with_simulation', 'main', 'run_demo']
+__all__ = ['DEFAULT_DT_S', 'compare_with_simulation', 'error_reduction', 'main', 'run_demo',
+           'simulated_error_reduction']
 
 DEFAULT_DT_S = 0.01
 SCENARIO = 'fig3_aft'
@@ -65,6 +66,37 @@ def compare_with_simulation(bag_result, scenario: Scenario) -> float:
             return float('inf')
         worst = max(worst, float(np.max(np.abs(got - want))) if want.size else 0.0)
     return worst
+
+
+def error_reduction(adaptive: RunMetrics, baseline: RunMetrics) -> float:
+    """Return the demo's figure: RMS(alpha - nominal) over the last period, baseline / adaptive."""
+    ad = adaptive.rms_alpha_minus_nominal_last_period
+    return baseline.rms_alpha_minus_nominal_last_period / ad if ad > 0 else float('inf')
+
+
+def simulated_error_reduction(dt_s: float = DEFAULT_DT_S, duration_s: float | None = None,
+                              out: Path | None = None) -> float:
+    """
+    Return ``error_reduction`` of the demo's two runs flown in-process (``simulate``).
+
+    The graph's bags hold exactly these runs (``compare_with_simulation`` is 0 in every demo),
+    so this is the figure ``./run.sh demo`` reports, without the graph.
+    """
+    import tempfile
+
+    from cg_analysis.analyse import Run
+    from cg_analysis.nominal import nominal_response
+
+    base = _scenario(dt_s, duration_s)
+    runs = []
+    for name, sc in (('adaptive', base), ('baseline', base.replace(mrac_enabled=False))):
+        res = simulate(sc)
+        runs.append(Run(name, res, 'in-process', nominal=nominal_response(
+            res.r, sc.plant.dt_s, sc.baseline, u_limit_rad=sc.plant.u_limit_rad,
+            source='the scenario')))
+    with tempfile.TemporaryDirectory() as tmp:
+        ad, bl = analyse(runs, Path(out or tmp), fig2=False).metrics
+    return error_reduction(ad, bl)
 
 
 def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | None = None,
@@ -99,9 +131,7 @@ def run_demo(out_root: Path, *, dt_s: float = DEFAULT_DT_S, duration_s: float | 
             analysis.notices.append(
                 f'the {name} bag holds {len(run.result.t)} of {cases[name].n_steps} samples: '
                 f'the recording is incomplete (see {run_dir / "logs" / name})')
-    ad, bl = analysis.metrics
-    ratio = (bl.rms_alpha_minus_nominal_last_period / ad.rms_alpha_minus_nominal_last_period
-             if ad.rms_alpha_minus_nominal_last_period > 0 else float('inf'))
+    ratio = error_reduction(*analysis.metrics)
     summary = {'scenario': base.name, 'dt_s': base.plant.dt_s, 'duration_s': base.duration_s,
                'wall_s': wall, 'bags': {k: str(v) for k, v in bags.items()},
                'max_abs_bag_minus_simulation': deviation,
