@@ -206,10 +206,13 @@ class GraphSamples:
     alternatives : mapping topic -> field names, optional
         Other names a topic's samples may hold (older bags), as many as ``fields``.
 
+    Notes
+    -----
     ``read(topic, data)`` returns ``(frame_id, t_ns, values)`` or None (undecodable); once the
     bag is read, ``run_frame`` is the run id (b'' for bags without run ids: every sample is the
     run's), ``own(frame)`` says whether a sample is the run's, and ``foreign`` /
     ``undecodable`` count what is left out per topic.
+
     """
 
     def __init__(self, fields: Mapping[str, Sequence[str]],
@@ -281,7 +284,7 @@ class GraphSamples:
         if self.undecodable:
             first = next(e for f, e in self._first_error.items() if self.own(f))
             out.append(f'{name}: left out {sum(self.undecodable.values())} undecodable '
-                       'message(s) of this run (not the topic\'s named vector): '
+                       "message(s) of this run (not the topic's named vector): "
                        + ', '.join(f'{t} {n}' for t, n in self.undecodable.items())
                        + f'; the first: {first}')
         return out
