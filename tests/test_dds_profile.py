@@ -105,3 +105,44 @@ def test_a_subscriber_acknowledges_within_a_second_with_the_graph_profile() -> N
     assert talker.returncode == 0, talker.stderr
     assert talker.stdout.split() == ['True'] * 5, talker.stdout
     assert out.split() == ['got', '5'], err
+
+
+def _memory_policies(root: ET.Element) -> dict[str, str]:
+    """Kind (data_writer / data_reader) -> historyMemoryPolicy of the default profiles."""
+    return {kind: el.findtext('p:historyMemoryPolicy', '', NS)
+            for kind in ('data_writer', 'data_reader')
+            for el in root.findall(f'p:{kind}', NS) if el.get('is_default_profile') == 'true'}
+
+
+def test_every_graph_profile_frees_a_readers_big_samples_and_says_so() -> None:
+    """
+    Readers DYNAMIC (a neighbour's 24 MB sample is freed once taken), writers what rmw_fastrtps
+    sets itself, in the graph's, the compose file's and the replay's profiles; each carries the
+    mark that makes a node apply them (ros_node.graph_dds_defaults).
+    """
+    from cg_common.ros_node import GRAPH_PROFILE_MARK
+
+    want = {'data_writer': 'PREALLOCATED_WITH_REALLOC', 'data_reader': 'DYNAMIC'}
+    for text in (GRAPH_PROFILE.read_text(), DOCKER_PROFILE.read_text(), _fastdds_profile()):
+        root = ET.fromstring(text)
+        assert _memory_policies(root) == want
+        assert GRAPH_PROFILE_MARK in text
+        for writer in root.findall('p:data_writer', NS):
+            assert writer.findtext('p:qos/p:publishMode/p:kind', '', NS) == 'SYNCHRONOUS'
+
+
+def test_a_node_applies_the_graph_profiles_memory_policies_and_not_a_users(tmp_path) -> None:
+    from cg_common.ros_node import graph_dds_defaults
+
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(GRAPH_PROFILE)}
+    assert 'RMW_FASTRTPS_USE_QOS_FROM_XML=1' in graph_dds_defaults(env)
+    assert env['RMW_FASTRTPS_USE_QOS_FROM_XML'] == '1'
+    mine = tmp_path / 'mine.xml'
+    mine.write_text('<profiles/>')
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(mine)}
+    graph_dds_defaults(env)
+    assert 'RMW_FASTRTPS_USE_QOS_FROM_XML' not in env  # a user's profile: rmw's own policies
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(GRAPH_PROFILE),
+           'RMW_FASTRTPS_USE_QOS_FROM_XML': '0'}
+    graph_dds_defaults(env)
+    assert env['RMW_FASTRTPS_USE_QOS_FROM_XML'] == '0'  # set by the user: kept

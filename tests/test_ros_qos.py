@@ -45,3 +45,20 @@ def test_the_graph_profiles_follow_interfaces_qos() -> None:
             assert profile.reliability.name.lower() == reliability
             assert profile.durability.name.lower() == durability
             assert (profile.history, profile.depth) == (HistoryPolicy.KEEP_LAST, want_depth)
+
+
+def test_only_the_graph_publishers_offer_what_the_graph_subscriptions_request() -> None:
+    """The liveliness lease (interfaces.GRAPH_LEASE_S): per-step topics only, not /reference
+    of an external reference, not ROS's default QoS (ros2 topic pub)."""
+    from cg_common.interfaces import ADMITTED_TOPICS, GRAPH_LEASE_S
+    from cg_common.ros_node import admitted
+
+    lease = GRAPH_LEASE_S * 1_000_000_000
+    for topic in QOS:
+        want = lease if topic in ADMITTED_TOPICS else 0
+        assert publisher_qos(topic).liveliness_lease_duration.nanoseconds == want, topic
+        assert subscriber_qos(topic).liveliness_lease_duration.nanoseconds == want, topic
+        assert admitted(publisher_qos(topic)) == (topic in ADMITTED_TOPICS)
+    assert subscriber_qos('/reference', any_publisher=True).liveliness_lease_duration \
+        .nanoseconds == 0
+    assert not admitted(QoSPresetProfiles.DEFAULT.value)

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import re
 
 from cg_common.errors import ParameterError
-from cg_common.settings import setting, setting_specs, validate_settings, with_changes
+from cg_common.settings import (coerce_value, setting, setting_specs, validate_settings,
+                                with_changes)
 from cg_common.validation import check_scalar, range_text
 import pytest
 
@@ -67,3 +68,21 @@ def test_check_scalar_and_range_text():
     assert range_text(0, 1, lo_open=True) == '(0, 1]' and range_text(hi=1) == '<= 1'
     with pytest.raises(ParameterError, match=r'x must be < 2; found 2.0 \(allowed: \[0, 2\)\)'):
         check_scalar('x', 2, lo=0, hi=2, hi_open=True)
+
+
+def test_a_subnormal_is_refused_in_every_range_and_zero_is_not():
+    """1e-310 and 5e-324 cannot be divided by (and rcl cannot read them): issue 21 item 3."""
+    for value in (1e-310, -5e-324, 5e-324):
+        with pytest.raises(ParameterError, match='must be 0 or at least 2.2250738585072014e-308'):
+            check_scalar('eps_p', value, lo=0.0, lo_open=True, hi=1.0)
+    assert check_scalar('x', 0.0, lo=0.0) == 0.0
+    assert check_scalar('x', 2.2250738585072014e-308, lo=0.0) > 0.0
+
+
+def test_coerce_value_is_the_supervisors_and_the_nodes_conversion():
+    assert coerce_value(0.5, '1e3') == 1000.0 and coerce_value(0.5, 3) == 3.0
+    assert coerce_value(0.5, '1e-310') == 1e-310  # converted, then refused by the range check
+    assert coerce_value(0.5, 'fast') == 'fast'  # left for the type check
+    assert coerce_value((0.1, 0.2), [1, '2e0']) == [1.0, 2.0]
+    assert coerce_value(('a',), ['1e3']) == ['1e3']  # a text list stays text
+    assert coerce_value('', 1) == '1' and coerce_value(True, 1) == 1
