@@ -620,6 +620,15 @@ class PlantNode(Node):
         bad, self._seen_bad = bad_now - self._seen_bad, bad_now
         if self._started:
             self._check_domain(time.monotonic(), conflict)
+            if self._outsiders and self._outsiders != self._outsiders_reported:
+                # Not another graph: publishers without the graph's QoS, which DDS never
+                # matches with the loop (a user's node, ros2 topic pub, a flood): named once
+                # per change, besides the period's status.
+                self._outsiders_reported = self._outsiders
+                self._report(DiagnosticStatus.WARN, (
+                    f'publisher(s) not of this graph on {domain_text()}: {self._outsiders}; '
+                    'their QoS offers no graph lease, so DDS does not match them with the loop '
+                    'and none of their samples reach it'))
         if not self._started:
             level, message = DiagnosticStatus.OK, 'waiting for nodes'
         elif self._mrac == 'lost':
@@ -632,15 +641,6 @@ class PlantNode(Node):
                 self._conflict_reported = True
                 self._report(level, message)
                 return
-        elif self._outsiders and self._outsiders != self._outsiders_reported:
-            # Not another graph: publishers without the graph's QoS, which DDS never matches
-            # with the loop (a user's node, ros2 topic pub, a flood): named once per change.
-            self._outsiders_reported = self._outsiders
-            self._report(DiagnosticStatus.WARN, (
-                f'publisher(s) not of this graph on {domain_text()}: {self._outsiders}; their '
-                'QoS offers no graph lease, so DDS does not match them with the loop and none '
-                'of their samples reach it'))
-            return
         elif bad:
             level, message = DiagnosticStatus.WARN, (
                 f'{bad} input message(s) rejected or foreign in the last period')
