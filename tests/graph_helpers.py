@@ -35,8 +35,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-__all__ = ['PROBE_NAME', 'NodeProcesses', 'Probe', 'Supervised', 'alive', 'bag_columns',
-           'simulate_alpha', 'wait_until']
+__all__ = ['PROBE_NAME', 'Neighbour', 'NodeProcesses', 'Probe', 'Supervised', 'alive',
+           'bag_columns', 'plant_summary', 'rss_mib', 'simulate_alpha', 'status_values',
+           'wait_until']
 
 PROBE_NAME = 'probe'
 
@@ -112,6 +113,64 @@ class NodeProcesses:
             except subprocess.TimeoutExpired:
                 pass
         self.kill_all()
+
+
+def plant_summary(text: str) -> dict[str, str]:
+    """Key -> value of the plant's last ``summary:`` log line (empty if none)."""
+    lines = [ln for ln in text.splitlines() if 'summary:' in ln]
+    if not lines:
+        return {}
+    items = (item.strip().partition('=') for item in lines[-1].split('summary:', 1)[1].split(','))
+    return {k: v for k, sep, v in items if sep}
+
+
+def rss_mib(pid: int) -> float:
+    """Resident set size of process ``pid`` (MiB; 0 when it is gone)."""
+    try:
+        with open(f'/proc/{pid}/status', encoding='ascii') as handle:
+            line = next(ln for ln in handle if ln.startswith('VmRSS:'))
+    except (OSError, StopIteration):
+        return 0.0
+    return int(line.split()[1]) / 1024.0
+
+
+def status_values(status) -> dict[str, str]:
+    """Key -> value of a DiagnosticStatus."""
+    return {v.key: v.value for v in status.values}
+
+
+class Neighbour:
+    """
+    ``python -m cg_testing.hostile ARGS``: a careless or hostile neighbour, started and waiting.
+
+    ``fire()`` sends SIGUSR1 (it creates its publisher and acts); ``close()`` ends it and returns
+    its report (the JSON line it printed when done, {} if none).
+    """
+
+    def __init__(self, *args: str, env: Mapping[str, str] | None = None) -> None:
+        import sys
+        self.proc = subprocess.Popen([sys.executable, '-m', 'cg_testing.hostile', *args],
+                                     stdout=subprocess.PIPE, text=True,
+                                     env=dict(env) if env is not None else None)
+        line = self.proc.stdout.readline()
+        assert '"ready"' in line, line
+
+    def fire(self) -> None:
+        """Act now."""
+        self.proc.send_signal(signal.SIGUSR1)
+
+    def close(self) -> dict:
+        """End the neighbour; return its report."""
+        import json
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = self.proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        lines = [ln for ln in out.splitlines() if ln.startswith('{')]
+        return json.loads(lines[-1]) if lines else {}
 
 
 def alive(pid: int) -> bool:

@@ -232,27 +232,38 @@ def test_item3_sigkill_of_the_supervisor_takes_every_node_with_it(tmp_path):
 
 # ---- item 4 (and 2): samples that must not enter the loop --------------------------------------
 def _intruder(node, sent: dict) -> None:
-    """Publish into a running graph what a user or a second graph might (default QoS)."""
-    qos = QoSProfile(depth=10)  # ros2 topic pub's default: reliable, volatile
+    """
+    Publish into a running graph what a user, a neighbour or a second graph might.
+
+    With ROS's default QoS (``ros2 topic pub``): never matched with the loop. With the graph's
+    own QoS (a second graph, or a node written with ``cg_common.ros_node``): matched, and the
+    run id and stamp checks must keep it out.
+    """
+    from cg_common.ros_node import publisher_qos
+
+    plain = QoSProfile(depth=10)  # ros2 topic pub's default: reliable, volatile
     pubs: dict = {}
 
     def on_state(msg: JointState) -> None:
         k = stamp_to_ns(msg.header.stamp) // int(DT * S)
         run_id = msg.header.frame_id
         if k == 50 and not pubs:  # mid-run (before step 0 the plant would refuse to start)
-            pubs.update({t: node.create_publisher(JointState, t, qos)
-                         for t in ('/plant/state', '/baseline/output', '/mrac/output')})
+            for t in ('/plant/state', '/baseline/output', '/mrac/output'):
+                pubs[t] = node.create_publisher(JointState, t, publisher_qos(t))
+                pubs['plain' + t] = node.create_publisher(JointState, t, plain)
         if k in (100, 101):
             # ros2 topic pub --once /plant/state ... "{header: {stamp: {sec: 100000}},
             #   name: [alpha, q], position: [.nan, 0.0]}": no run id, future stamp, NaN.
             bad = JointState(name=list(FIELDS['/plant/state']), position=[math.nan, 0.0])
             bad.header.stamp.sec = 100000
-            pubs['/plant/state'].publish(bad)
+            for which in ('', 'plain'):
+                pubs[which + '/plant/state'].publish(bad)
             # The same with this run's id: the stamp check alone must keep it out.
             bad.header.frame_id = run_id
             pubs['/plant/state'].publish(bad)
             bad.position = [0.3, 0.0]
             pubs['/plant/state'].publish(bad)
+            pubs['plain/plant/state'].publish(bad)
             sent['states'] = sent.get('states', 0) + 3
         if k in range(200, 210):
             # A second graph's controllers: right stamp, another run id.
@@ -261,8 +272,10 @@ def _intruder(node, sent: dict) -> None:
                                  position=[0.5] * len(FIELDS[topic]))
                 out.header.frame_id = 'run-00000000'
                 pubs[topic].publish(out)
+                pubs['plain' + topic].publish(out)
             sent['outputs'] = sent.get('outputs', 0) + 1
-    node.create_subscription(JointState, '/plant/state', on_state, 100)
+    # Deep: creating the publishers at k = 50 takes long enough for 100 states to come.
+    node.create_subscription(JointState, '/plant/state', on_state, QoSProfile(depth=100000))
 
 
 @pytest.mark.timeout(300)
@@ -296,11 +309,16 @@ def test_item4_future_stamps_nan_and_foreign_samples_change_nothing(tmp_path):
         assert values['gaps'] == '0' and values['missing_samples'] == '0', values
         levels = [s.level for s in statuses[name]]
         assert DiagnosticStatus.WARN in levels, (name, levels)  # dropping samples shows
+        assert values['unmatched_publishers'] == '1', values  # the plain /plant/state one
     plant = last('plant')
     assert plant['foreign_u_bl'] == '10' and plant['foreign_u_ad'] == '10', plant
     assert plant['rejected_u_bl'] == '0', plant
+    assert plant['unmatched_publishers'] == '2', plant  # the plain outputs: never matched
     assert any(s.level == DiagnosticStatus.WARN and 'foreign' in s.message
                for s in statuses['plant']), [s.message for s in statuses['plant']]
+    named = [s.message for s in statuses['plant'] if 'not of this graph' in s.message]
+    assert named and all(f'/intruder on {t}' in named[-1] for t in
+                         ('/plant/state', '/baseline/output', '/mrac/output')), named
 
 
 @pytest.mark.timeout(300)
@@ -319,7 +337,8 @@ def test_item4_a_malformed_state_of_the_run_is_rejected_and_the_last_good_one_st
     order = sorted(states)
 
     def setup(node):
-        pub = node.create_publisher(JointState, '/plant/state', QoSProfile(depth=10))
+        from cg_common.ros_node import publisher_qos
+        pub = node.create_publisher(JointState, '/plant/state', publisher_qos('/plant/state'))
 
         def send(k: int) -> None:
             msg = JointState(name=list(FIELDS['/plant/state']), position=list(states[k]))
@@ -546,3 +565,243 @@ def test_item8_disk_full_under_the_supervisor_stops_the_run_with_exit_6(tmp_path
     assert len(lines) == 1 and 'Traceback' not in recorder, recorder
     assert 'recorder died (exit code 6' in text and 'no space left' in text, text
     assert len(t) > 0 and meta['rosbag2_bagfile_information']['message_count'] > len(t)
+
+
+# ---- item 10: the rows of docs/faults.md, each caused as stated (issue 21 item 7) --------------
+@pytest.mark.timeout(300)
+def test_item1_mrac_alive_but_silent_falls_back_and_comes_back_without_a_respawn(tmp_path):
+    """SIGSTOP the MRAC for 3 s (alive, silent), then SIGCONT: fallback, no respawn, u_ad back."""
+    with Supervised(tmp_path / 'log', *ARGS, '--mode', 'realtime', '--duration-s', '15') as sup:
+        _wait_stepping(sup)
+        time.sleep(2.0)
+        mrac = sup.pids()['mrac']
+        os.kill(mrac, signal.SIGSTOP)
+        time.sleep(3.0)
+        os.kill(mrac, signal.SIGCONT)
+        code = sup.wait(180)
+        text, plant = sup.text(), sup.node_log('plant')
+    assert code == 0, text
+    assert 'respawning' not in text and sup.pids()['mrac'] == mrac, text
+    lost, back = plant.find('mrac lost'), plant.find('mrac back')
+    assert 0 < lost < back, plant
+    summary = {k: v for k, _, v in (item.strip().partition('=') for item in
+               plant.split('summary:')[-1].split(','))}
+    assert summary['mrac_losses'] == '1' and int(summary['fallback_steps']) >= 100, summary
+
+
+@pytest.mark.timeout(300)
+def test_item1_plant_death_ends_the_run_with_the_plants_exit_code(tmp_path):
+    """SIGKILL the plant: the run ends at once with exit code 1 (a signal), nodes stopped."""
+    with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '600') as sup:
+        _wait_stepping(sup)
+        pids = sup.pids()
+        os.kill(pids['plant'], signal.SIGKILL)
+        code = sup.wait(60)
+        text = sup.text()
+    assert code == 1, text
+    assert 'plant ended with exit code -9' in text, text
+    assert not [name for name, pid in pids.items() if alive(pid)]
+
+
+def _kill_respawned(sup: Supervised, name: str, times: int) -> None:
+    """SIGKILL node ``name`` ``times`` times, each time once its respawn is up and stepping."""
+    for i in range(times):
+        wait_until(lambda i=i: len([p for n, p in re_started(sup) if n == name]) == i + 1, 120,
+                   f'{name} start #{i + 1}')
+        pid = [p for n, p in re_started(sup) if n == name][-1]
+        time.sleep(2.0)  # it is up (imports, matching) and in the loop
+        os.kill(pid, signal.SIGKILL)
+
+
+def re_started(sup: Supervised) -> list[tuple[str, int]]:
+    """Every (node, pid) the supervisor said it started, in order (respawns too)."""
+    import re
+    return [(m.group(1), int(m.group(2)))
+            for m in re.finditer(r'started (\w+) \(pid (\d+)\)', sup.text())]
+
+
+@pytest.mark.timeout(600)
+def test_item1_the_reference_is_respawned_3_times_then_the_run_ends_with_exit_1(tmp_path):
+    with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '600',
+                    '--set', 'plant.baseline_timeout_s=60.0',
+                    '--set', 'plant.mrac_timeout_s=60.0') as sup:
+        _wait_stepping(sup)
+        _kill_respawned(sup, 'reference', 4)
+        code = sup.wait(120)
+        text = sup.text()
+    assert code == 1, text
+    for n in (1, 2, 3):
+        assert f'respawning in 0.5 s ({n} of 3)' in text, text
+    assert 'reference died (exit code -9' in text and \
+        'was respawned 3 times already: stopping the run' in text, text
+
+
+@pytest.mark.timeout(600)
+def test_item1_the_mrac_is_respawned_3_times_then_the_run_goes_on_without_it(tmp_path):
+    probe = Probe(('/plant/applied',))
+    try:
+        with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '600',
+                        '--set', f'plant.wait_for={PROBE_NAME}') as sup:
+            _wait_stepping(sup)
+            _kill_respawned(sup, 'mrac', 4)
+            wait_until(lambda: 'the run goes on without it' in sup.text(), 60, 'the verdict')
+            # The run goes on: on u_bl alone from mrac_timeout_s after the last death.
+            time.sleep(3.0)
+            k0 = probe.last_stamp('/plant/applied')
+            time.sleep(3.0)
+            k1 = probe.last_stamp('/plant/applied')
+            running = sup.proc.poll() is None
+            os.kill(sup.proc.pid, signal.SIGINT)
+            code = sup.wait(120)
+            text = sup.text()
+        _, ok = probe.column('/plant/applied', 'mrac_ok')
+    finally:
+        probe.close()
+    assert running and k1 > k0, (k0, k1)
+    assert code == 128 + signal.SIGINT, text
+    assert 'mrac died (exit code -9' in text and 'respawning in 1 s (3 of 3)' in text, text
+    assert 'was respawned 3 times already: the run goes on without it' in text, text
+    assert np.all(ok[-100:] == 0.0)  # on u_bl alone at the end
+
+
+@pytest.mark.timeout(400)
+def test_item2_a_second_graph_appearing_mid_run_is_reported_after_the_ghost_wait_and_ignored(
+        tmp_path):
+    """
+    Graph B's controllers and reference appear during A's run, with a plant of B's run id (one
+    that skipped the check): A's plant reports it once GHOST_GRACE_S (6 s) have passed, not
+    before; A's trajectory stays exactly ``simulate()``; A's nodes count B's samples foreign.
+    """
+    from cg_plant.plant_node import GHOST_GRACE_S
+    from cg_common.ros_node import publisher_qos
+
+    scenario = _scenario(600.0)
+    bag = tmp_path / 'bag'
+    b_run = 'run-bbbb0002'
+    b_plant_on = {'on': False}
+
+    def b_plant(node) -> None:  # graph B's plant: /plant/state with B's run id, graph QoS
+        pubs: list = []  # created when B appears (before A's step 0, A would refuse to start)
+        k = {'k': 0}
+
+        def tick() -> None:
+            if not b_plant_on['on']:
+                return
+            if not pubs:
+                pubs.append(node.create_publisher(JointState, '/plant/state',
+                                                  publisher_qos('/plant/state')))
+            pub = pubs[0]
+            msg = JointState(name=list(FIELDS['/plant/state']), position=[0.0, 0.0])
+            msg.header.frame_id = b_run
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k['k'] * int(DT * S), S)
+            pub.publish(msg)
+            k['k'] += 1
+        node.create_timer(0.1, tick)
+
+    probe = Probe((), name='watcher', setup=b_plant)
+    try:
+        with Supervised(tmp_path / 'a', *ARGS, '--duration-s', '600', '--record', str(bag)) as a:
+            _wait_stepping(a)
+            with NodeProcesses(build_params(scenario=scenario, run_id=b_run),
+                               tmp_path / 'b') as b:
+                for name in ('reference', 'baseline', 'mrac'):
+                    b.start(name)
+                b_started = time.monotonic()
+                b_plant_on['on'] = True
+                wait_until(lambda: probe.find_status('plant', 'another cg-mrac graph') is not None,
+                           90, "A's plant to report graph B")
+                warned = next(w for w, s in probe.statuses
+                              if s.name == 'plant' and 'another cg-mrac graph' in s.message)
+                time.sleep(2.0)
+            os.kill(a.proc.pid, signal.SIGINT)
+            a_code = a.wait(120)
+            a_text, a_plant = a.text(), a.node_log('plant')
+        statuses = {n: [s for _, s in probe.statuses if s.name == n] for n in ('baseline', 'mrac')}
+    finally:
+        probe.close()
+    assert a_code == 128 + signal.SIGINT, a_text
+    assert warned - b_started >= GHOST_GRACE_S, warned - b_started
+    domain = os.environ['ROS_DOMAIN_ID']
+    assert (f'another cg-mrac graph on ROS_DOMAIN_ID={domain}' in a_plant
+            and 'its samples are ignored' in a_plant), a_plant
+    t, _, _ = bag_columns(bag, '/plant/applied')
+    _assert_exact(bag, scenario.replace(duration_s=len(t) * DT))
+    _, _, frames = bag_columns(bag, '/baseline/output')
+    assert b_run in frames  # B's samples were on the wire (the bag keeps them) ...
+    for name, sts in statuses.items():  # ... and A's controllers counted them, never used
+        values = {v.key: v.value for v in sts[-1].values}
+        assert int(values['foreign_state']) > 10, (name, values)
+
+
+@pytest.mark.timeout(400)
+def test_item4_a_state_stamped_behind_in_a_real_graph_is_stale_and_changes_nothing(tmp_path):
+    """A state of this run stamped 0.5 s behind (graph QoS): stale, counted, the run exact."""
+    from cg_common.ros_node import publisher_qos
+
+    scenario = _scenario(10.0)
+    bag = tmp_path / 'bag'
+    sent = {'n': 0}
+
+    def setup(node) -> None:
+        pubs: list = []  # created mid-run (before step 0 the plant would refuse to start)
+
+        def on_state(msg: JointState) -> None:
+            k = stamp_to_ns(msg.header.stamp) // int(DT * S)
+            if k == 50:
+                pubs.append(node.create_publisher(JointState, '/plant/state',
+                                                  publisher_qos('/plant/state')))
+            if k in (300, 600):
+                pub = pubs[0]
+                old = JointState(header=msg.header, name=list(FIELDS['/plant/state']),
+                                 position=[0.2, 0.0])
+                old.header.stamp.sec, old.header.stamp.nanosec = divmod((k - 50) * int(DT * S),
+                                                                        S)
+                pub.publish(old)
+                sent['n'] += 1
+        node.create_subscription(JointState, '/plant/state', on_state, QoSProfile(depth=100000))
+
+    probe = Probe((), name='intruder', setup=setup)
+    try:
+        with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '10', '--record', str(bag),
+                        '--set', 'plant.wait_for=intruder') as sup:
+            code = sup.wait(240)
+            text = sup.text()
+        last = {n: [s for _, s in probe.statuses if s.name == n][-1]
+                for n in ('baseline', 'mrac')}
+    finally:
+        probe.close()
+    assert code == 0, text
+    assert sent['n'] == 2
+    _assert_exact(bag, scenario)
+    for name, status in last.items():
+        values = {v.key: v.value for v in status.values}
+        assert values['stale_samples'] == '2' and values['rejected_state'] == '0', (name, values)
+
+
+@pytest.mark.timeout(400)
+def test_item4_a_far_ahead_state_confirmed_by_the_next_is_taken_after_a_controller_stall(
+        tmp_path):
+    """
+    Real time: the baseline stopped 11 s (longer than its 1000-sample window at 100 Hz); the
+    first state it then takes is far ahead, refused, and taken once the next one confirms it.
+    """
+    with Supervised(tmp_path / 'log', *ARGS, '--mode', 'realtime', '--duration-s', '25',
+                    '--set', 'plant.baseline_timeout_s=60.0') as sup:
+        _wait_stepping(sup)
+        probe = Probe((), name='watcher')
+        try:
+            time.sleep(2.0)
+            baseline = sup.pids()['baseline']
+            os.kill(baseline, signal.SIGSTOP)
+            time.sleep(11.0)
+            os.kill(baseline, signal.SIGCONT)
+            code = sup.wait(180)
+            text = sup.text()
+            statuses = [s for _, s in probe.statuses if s.name == 'baseline']
+        finally:
+            probe.close()
+    assert code == 0, text
+    values = {v.key: v.value for v in statuses[-1].values}
+    assert int(values['ahead_samples']) >= 1, values
+    assert int(values['gaps']) >= 1 and int(values['missing_samples']) >= 1000, values
+    assert int(values['steps']) > 500, values  # and it answered again after the jump
