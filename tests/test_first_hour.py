@@ -117,3 +117,21 @@ def test_analyse_says_which_figures_it_wrote_and_why_not_the_others(tmp_path):
     assert f'wrote {tmp_path / "two" / "figure3.png"} (Figure 3: forward c.g.' in two.stdout
     for name in ('figure3.png', 'comparison.png'):
         assert (tmp_path / 'two' / name).read_bytes().startswith(b'\x89PNG')
+
+
+def test_a_node_that_refuses_its_parameters_is_reported_as_such(capsys):
+    """
+    The MRAC's exit 2 (bad parameters) is passed on as the run's, with its own reason: not the
+    respawn policy's 'the plant flies on u_bl alone meanwhile', which no longer holds (issue 21
+    item 3; the supervisor's own check refuses such values first, so this is the policy alone).
+    """
+    from cg_bringup.graph import NODES
+    from cg_bringup.supervisor import Supervisor
+    from cg_bringup.graph import build_params
+
+    sup = Supervisor(build_params(), check_domain=False)
+    mrac = next(s for s in NODES if s.name == 'mrac')
+    assert sup._on_exit(mrac, EXIT_BAD_PARAMETERS) == EXIT_BAD_PARAMETERS
+    line = capsys.readouterr().err.strip()
+    assert 'mrac died (exit code 2: its parameters were refused' in line, line
+    assert 'stopping the run (exit code 2)' in line and 'flies on u_bl' not in line, line
