@@ -127,6 +127,9 @@ def test_every_graph_profile_frees_a_readers_big_samples_and_says_so() -> None:
         root = ET.fromstring(text)
         assert _memory_policies(root) == want
         assert GRAPH_PROFILE_MARK in text
+        builtin = root.find('p:participant/p:rtps/p:builtin', NS)  # discovery: rmw's own too
+        for kind in ('readerHistoryMemoryPolicy', 'writerHistoryMemoryPolicy'):
+            assert builtin.findtext(f'p:{kind}', '', NS) == 'PREALLOCATED_WITH_REALLOC', kind
         for writer in root.findall('p:data_writer', NS):
             assert writer.findtext('p:qos/p:publishMode/p:kind', '', NS) == 'SYNCHRONOUS'
 

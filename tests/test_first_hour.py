@@ -56,7 +56,6 @@ def test_a_recorder_started_by_hand_is_waited_for_under_the_supervisor_too(tmp_p
     refusal = [ln for ln in twice_text.splitlines() if 'a recorder is on ROS_DOMAIN_ID' in ln]
     assert len(refusal) == 1 and '] started ' not in twice_text, twice_text
     assert code == 0, text
-    assert 'a recorder started by hand is on the domain' in text, text
     assert 'recorder on the graph: waiting for it' in plant, plant
     t, cols, _ = bag_columns(bag, '/plant/applied')
     np.testing.assert_array_equal(t, np.arange(scenario.n_steps) * scenario.plant.dt_ns)

@@ -79,6 +79,10 @@ GRAPH_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/out
 #: config/fastdds_graph.xml): ``find_graph`` waits this long for such ghosts to go.
 GHOST_GRACE_S = 6.0
 
+#: How long ``find_graph`` watches the domain: a loaded machine (load 4-6 on 2 cores) took more
+#: than 1 s to show a recorder started by hand to a new participant (the plant watches 3 s).
+DISCOVERY_S = 2.0
+
 _LOCKS: dict[int, IO] = {}
 
 
@@ -142,7 +146,7 @@ def _graph_items(node) -> list[str]:
     return items
 
 
-def find_graph(discovery_s: float = 1.0, grace_s: float = GHOST_GRACE_S) -> dict:
+def find_graph(discovery_s: float = DISCOVERY_S, grace_s: float = GHOST_GRACE_S) -> dict:
     """
     Return ``{'graph': [...], 'recorder': bool}``: what of a cg-mrac graph is on the domain.
 
@@ -201,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m cg_bringup.domain --check``: print ``find_graph()`` as a JSON object."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--check', action='store_true', required=True)
-    parser.add_argument('--discovery-s', type=float, default=1.0)
+    parser.add_argument('--discovery-s', type=float, default=DISCOVERY_S)
     parser.add_argument('--grace-s', type=float, default=GHOST_GRACE_S)
     args = parser.parse_args(argv)
     print(json.dumps(find_graph(args.discovery_s, args.grace_s)), flush=True)

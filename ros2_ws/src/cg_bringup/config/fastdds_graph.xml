@@ -19,9 +19,12 @@
   odd inputs"). rmw_fastrtps reads the history memory policy and publish mode from XML only with
   RMW_FASTRTPS_USE_QOS_FROM_XML=1: every node sets it for itself when this profile is the one in
   use (cg_common.ros_node.graph_dds_defaults; the profile_name cg_mrac_graph_reader marks it),
-  so the writers here state what rmw_fastrtps would otherwise set: synchronous publishing (the
-  Jazzy default; asynchronous costs 2x the CPU per round trip here), PREALLOCATED_WITH_REALLOC,
-  and no data sharing (rmw_fastrtps turns it off; left on, /clock would use it).
+  so this profile states what rmw_fastrtps would otherwise set: the writers' synchronous
+  publishing (the Jazzy default; asynchronous costs 2x the CPU per round trip here),
+  PREALLOCATED_WITH_REALLOC and no data sharing (rmw_fastrtps turns it off; left on, /clock
+  would use it), and the discovery endpoints' PREALLOCATED_WITH_REALLOC (rmw_fastrtps: "allow
+  reallocation to support discovery messages bigger than 5000 bytes"; Fast DDS's own default
+  keeps 5000-byte buffers).
   Everything else stays at Fast DDS's defaults (shared memory + UDPv4 on the host).
   The supervisor and the launch file set FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x, ROS 2
   Jazzy) and FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x) to this file for the nodes they start,
@@ -35,6 +38,8 @@
           <leaseDuration><sec>4</sec></leaseDuration>
           <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
         </discovery_config>
+        <readerHistoryMemoryPolicy>PREALLOCATED_WITH_REALLOC</readerHistoryMemoryPolicy>
+        <writerHistoryMemoryPolicy>PREALLOCATED_WITH_REALLOC</writerHistoryMemoryPolicy>
       </builtin>
     </rtps>
   </participant>
