@@ -31,10 +31,17 @@ y_k), so graph and ``simulate()`` give the same numbers. It waits only when it a
 itself (then that record is certain to come); otherwise (first state seen mid-run, a state
 skipped in real time) and when a newer state or record shows the one awaited was missed, it
 uses the newest applied u it has (0 before any) and counts it (``u_prev_missing``).
+
+No NaN leaves the node: when a step leaves the law's state non-finite (gains overflowed by an
+absurd input or setting), the gains are reset to zero (the whole law if its reference model went
+too), logged as ERROR, counted (``nonfinite_resets`` on /diagnostics); a sample whose own values
+are not finite goes out with u_ad = 0 and the non-finite entries as 0.
 """
 from __future__ import annotations
 
 from collections import deque
+import dataclasses
+import math
 
 from cg_common.controller_node import ControllerNode
 from cg_common.interfaces import FIELDS, NODE_NAMES
@@ -75,10 +82,13 @@ class MracNode(ControllerNode):
         self._pending: deque = deque()
         self._answered_ns: int | None = None
         self.u_prev_missing = 0
+        self.nonfinite_resets = 0
+        self._law_resets_seen = 0  # the law core's own count of its non-finite resets
         self.rejected['/plant/applied'] = 0
         if self.law.uses_input:
             self.create_subscription(JointState, '/plant/applied', self._on_applied,
-                                     subscriber_qos('/plant/applied'), raw=True)
+                                     subscriber_qos('/plant/applied'), raw=True,
+                                     event_callbacks=self.unmatched.callbacks('/plant/applied'))
         self.create_service(Trigger, '~/reset_gains', self._reset_gains)
         self.create_service(SetBool, '~/set_adaptation', self._set_adaptation)
         self.get_logger().info(f'mrac ready: law {self.law.name!r}, {self.params.settings}')
@@ -135,15 +145,50 @@ class MracNode(ControllerNode):
         cfg = self.law.settings
         out = self.law.step(y, r, self.dt_s, u_prev)
         self._answered_ns = t_ns
-        self.publish_output(self._pub, self._out.fill(t_ns, (
-            out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
-            float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
-            out.dead_zone, float(cfg.adaptation_enabled), out.e_dz, out.K_u, *out.estimate,
-            float(out.change))))
+        values = (out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
+                  float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
+                  out.dead_zone, float(cfg.adaptation_enabled), out.e_dz, out.K_u, *out.estimate,
+                  float(out.change))
+        guarded = self.law.core.nonfinite_resets != self._law_resets_seen  # the law's own guard
+        self._law_resets_seen = self.law.core.nonfinite_resets
+        finite = all(math.isfinite(v) for v in values)
+        if guarded or not (finite and self._state_finite()):
+            values = self._reset_nonfinite(t_ns, values, finite)
+        self.publish_output(self._pub, self._out.fill(t_ns, values))
+
+    def _state_finite(self) -> bool:
+        """Return True when every number of the law's state is finite."""
+        state = self.law.state
+        return all(np.isfinite(np.asarray(getattr(state, f.name), dtype=float)).all()
+                   for f in dataclasses.fields(state) if getattr(state, f.name) is not None)
+
+    def _reset_nonfinite(self, t_ns: int, values: tuple, finite: bool) -> tuple:
+        """Reset a law whose state went non-finite; return the sample's values, all finite."""
+        if finite and self._state_finite():  # the law's own guard reset its gains already
+            what = 'a gain turned non-finite: the gains and the estimate started over'
+        else:
+            zeroed = self.law.reset_gains()
+            # non-finite outputs or reference model: the filters may hold it too, start over
+            restarted = not (finite and self._state_finite())
+            if restarted:
+                self.law.reset()
+            what = ('the law started over' if restarted
+                    else f"{' and '.join(zeroed)} reset to zero")
+        self.nonfinite_resets += 1
+        message = (f'non-finite law state after the sample at t = {t_ns * 1e-9:.3f} s: {what} '
+                   f'({self.nonfinite_resets} so far)'
+                   + ('' if finite else '; this sample goes out with u_ad = 0'))
+        self.get_logger().error(message)
+        self._diag_pub.publish(diagnostic_array(t_ns, 'mrac', DiagnosticStatus.ERROR, message,
+                                                self.status_values(), hardware_id='mrac'))
+        if finite:
+            return values
+        return (0.0,) + tuple(v if math.isfinite(v) else 0.0 for v in values[1:])
 
     def on_new_run(self) -> None:
         """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
         self.law = make_law(self.node_params.settings.law, self.law.settings)
+        self._law_resets_seen = 0
         self._applied.clear()
         self._pending.clear()
         self._answered_ns = None
@@ -184,7 +229,8 @@ class MracNode(ControllerNode):
                if self.law.composite else [])
         return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
                 ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r))] + est + [
-                ('adaptation_enabled', self.law.settings.adaptation_enabled)] + (
+                ('adaptation_enabled', self.law.settings.adaptation_enabled),
+                ('nonfinite_resets', self.nonfinite_resets)] + (
                     [('u_prev_missing', self.u_prev_missing)] if self.law.uses_input else [])
 
 
