@@ -200,11 +200,7 @@ class VectorCodec:
 
     def decode_framed(self, data: bytes) -> tuple[int, str, tuple[float, ...]]:
         """Return ``(t_ns, frame_id, values)``; raises as ``decode`` (with the frame_id)."""
-        if len(data) > self.max_size:
-            t_ns, frame = _stamp_and_frame(data)
-            raise MessageError(f'{len(data)} bytes: larger than a sample of '
-                               f'{shown_names(self.names)} can be ({self.max_size} bytes)',
-                               t_ns, frame)
+        _refuse_oversized(data, self.names, self.max_size)
         t_ns, frame, names, values, _ = _parse(data, self.n)
         if len(values) != self.n:
             raise MessageError(f'expected {self.n} values {list(self.names)}; found {len(values)}',
@@ -268,6 +264,14 @@ def _head(view: memoryview, size: int) -> tuple[str, int | None, str | None, int
     frame = (bytes(view[16:15 + flen]).decode('utf-8', 'replace') if flen <= MAX_FRAME_ID
              else None)
     return e, t_ns, frame, 16 + flen
+
+
+def _refuse_oversized(data: bytes, names: Sequence[str], max_size: int) -> None:
+    """Raise MessageError for a sample larger than one of ``names`` can be, before parsing."""
+    if len(data) > max_size:
+        t_ns, frame = _stamp_and_frame(data)
+        raise MessageError(f'{len(data)} bytes: larger than a sample of {shown_names(names)} '
+                           f'can be ({max_size} bytes)', t_ns, frame)
 
 
 def _parse(data: bytes, n_names: int | frozenset[int] | None = None
@@ -405,11 +409,7 @@ class PositionReader:
                 and data[12:off] == self._prefix:
             sec, nanosec = struct.unpack_from('<iI', data, 4)
             return sec * _NS + nanosec, np.frombuffer(data, '<f8', self._count, off)
-        if len(data) > self._max_size:
-            t_ns, frame = _stamp_and_frame(data)
-            raise MessageError(f'{len(data)} bytes: larger than a sample of '
-                               f'{shown_names(self.names)} can be ({self._max_size} bytes)',
-                               t_ns, frame)
+        _refuse_oversized(data, self.names, self._max_size)
         t_ns, frame, names, position, off = _parse(data, self._counts)
         if names not in self._accepted:
             raise MessageError(f'holds fields {shown_names(names)}; expected {list(self.names)}',
