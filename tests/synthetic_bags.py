@@ -63,12 +63,13 @@ def _values(res: SimResult, k: int, ok: bool) -> dict[str, list[float]]:
     return {
         '/plant/state': [res.y_alpha[k], res.y_q[k]],
         '/plant/applied': [res.u_bl[k] + u_ad, res.u_bl[k], u_ad, res.alpha[k], res.q[k],
-                           res.s[k], float(ok)],
+                           res.s[k], float(ok), res.u_bl[k] + u_ad],  # elevator: no servo
         '/reference': [res.r[k]],
         '/baseline/output': [res.u_bl[k], res.y_ref[k], 0.0],
         '/mrac/output': [res.u_ad[k], res.K_z[k, 0], res.K_z[k, 1], res.K_r[k], res.e[k, 0],
                          res.e[k, 1], res.e_norm[k], float(res.in_deadzone[k]),
-                         float(res.projecting[k]), 100.0, 100.0, res.dead_zone[k], 1.0],
+                         float(res.projecting[k]), 100.0, 100.0, res.dead_zone[k], 1.0,
+                         res.e_norm[k], res.K_u[k], *res.estimate[k], float(res.change[k])],
     }
 
 
@@ -111,6 +112,7 @@ def write_run_bag(path: Path, res: SimResult, dt_ns: int, *, run_id: str = 'run-
             for topic, values in _values(res, k, ok).items():
                 if topic == '/mrac/output' and not ok:
                     continue
+                values = values[:len(names[topic])]  # an older layout has fewer fields
                 w.write(topic, joint_state(t_ns, names[topic], values, run_id), t_ns + 1, t_ns)
                 if k in extra.get(topic, ()):
                     w.write(topic, joint_state(t_ns, names[topic], [v + 1.0 for v in values],

@@ -158,7 +158,8 @@ def test_item2_a_flood_on_reference_is_contained_and_named(tmp_path):
         report = flood.close()
     assert clean_code == 0, clean_text
     assert code == 0, text
-    assert report.get('sent', 0) >= 50_000 and report['rate_hz'] >= 5_000, report  # a flood
+    # a flood: 20x the loop's 100 Hz at least (91-102 k msg/s on an idle machine, bench)
+    assert report.get('sent', 0) >= 20_000 and report['rate_hz'] >= 2_000, report
     missed, clean_missed = float(tested['missed_steps']), float(clean['missed_steps'])
     steps = float(tested['deadlines'])
     assert missed <= max(2.0 * clean_missed, clean_missed + 0.01 * steps), (missed, clean_missed)
