@@ -99,7 +99,13 @@ def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
     mt, mcols, _ = bag_columns(bag, '/mrac/output')
     back = int(np.argmax(np.diff(mt))) + 1
     assert mt[back] - mt[back - 1] > S // 2 and mt[back] < 10 * S, (mt[back - 1], mt[back])
-    assert mcols['K_r'][back] == 0.0 and mcols['K_r'][back - 1] != 0.0
+    assert mcols['K_r'][back - 1] != 0.0
+    first_answer = t[off[-1] + 1]  # the plant's first sample with the new MRAC's u_ad
+    if mt[back] <= first_answer:  # the recorder has the new MRAC's first answer: gains zero
+        assert mcols['K_r'][back] == 0.0, (mt[back], first_answer)
+    else:  # missed by the recorder (a fresh law adapts at once: z_m starts at 0, e at alpha)
+        assert mt[back] - first_answer < 2 * S, (mt[back], first_answer)
+        assert mcols['K_r'][back] != mcols['K_r'][back - 1]
     plant = sup.node_log('plant')
     assert 'mrac lost' in plant and 'mrac back' in plant
 
