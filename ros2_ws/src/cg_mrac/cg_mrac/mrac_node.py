@@ -83,7 +83,6 @@ class MracNode(ControllerNode):
         self._answered_ns: int | None = None
         self.u_prev_missing = 0
         self.nonfinite_resets = 0
-        self._law_resets_seen = 0  # the law core's own count of its non-finite resets
         self.rejected['/plant/applied'] = 0
         if self.law.uses_input:
             self.create_subscription(JointState, '/plant/applied', self._on_applied,
@@ -143,14 +142,14 @@ class MracNode(ControllerNode):
 
     def _answer(self, t_ns: int, y: np.ndarray, r: float, u_prev: float) -> None:
         cfg = self.law.settings
+        resets_before = self.law.core.nonfinite_resets
         out = self.law.step(y, r, self.dt_s, u_prev)
         self._answered_ns = t_ns
         values = (out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
                   float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
                   out.dead_zone, float(cfg.adaptation_enabled), out.e_dz, out.K_u, *out.estimate,
                   float(out.change))
-        guarded = self.law.core.nonfinite_resets != self._law_resets_seen  # the law's own guard
-        self._law_resets_seen = self.law.core.nonfinite_resets
+        guarded = self.law.core.nonfinite_resets != resets_before  # the law's own guard fired
         finite = all(math.isfinite(v) for v in values)
         if guarded or not (finite and self._state_finite()):
             values = self._reset_nonfinite(t_ns, values, finite)
@@ -188,7 +187,6 @@ class MracNode(ControllerNode):
     def on_new_run(self) -> None:
         """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
         self.law = make_law(self.node_params.settings.law, self.law.settings)
-        self._law_resets_seen = 0
         self._applied.clear()
         self._pending.clear()
         self._answered_ns = None
