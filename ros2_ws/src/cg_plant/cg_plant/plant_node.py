@@ -81,6 +81,14 @@ __all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'EXIT_OTHER_GRAPH', 'P
 WATCHDOG_PERIOD_S = 0.02
 #: A gap of the watchdog timer longer than this is a stall of the plant's own process: reported.
 STALL_REPORT_S = 0.5
+#: After a reported stall the controllers get this long on top of their timeouts. A stall longer
+#: than the DDS participant lease (4 s with config/fastdds_graph.xml) makes the plant and the
+#: controllers drop each other; they match again only at the next participant announcement
+#: (every 1 s) and the endpoint exchange that follows: after a 5 s SIGSTOP the first answers
+#: came 0.16-0.23 s after it (6 stalls; a 3 s one: 0.00-0.06 s) and 1.35 s on a loaded CI
+#: machine, where the 1 s MRAC timeout then fired. The plant logs the time ("u_ad back 0.22 s
+#: after the stall"). No controller can answer meanwhile, so it is not counted against them.
+STALL_REDISCOVERY_S = 3.0
 #: How long a conflicting node may stay on the graph before it counts: a node that died without
 #: goodbye (SIGKILL) stays listed until its DDS lease expires (4 s with config/fastdds_graph.xml).
 GHOST_GRACE_S = 6.0
@@ -138,6 +146,7 @@ class PlantNode(Node):
         self._last_watch = 0.0  # the watchdog's last run (a long gap: the plant stalled)
         self.stalls = 0
         self.stalled_s = 0.0
+        self._resumed: dict[str, float] = {}  # input -> wall time of the last stall's end
         self._good_bl = 0.0                # last good values (ZOH in real time, stand-in)
         self._good_ad = 0.0
         self._mrac = 'ok' if run_cfg.mrac_enabled else 'disabled'
@@ -372,6 +381,7 @@ class PlantNode(Node):
         # A rejected answer stands in for the step, but does not show the baseline alive.
         if valid:
             self._bl_seen, self._bl_bad_since = time.monotonic(), None
+            self._back_after_stall('u_bl')
         elif self._bl_bad_since is None:
             self._bl_bad_since = time.monotonic()
         if self.realtime:
@@ -391,6 +401,7 @@ class PlantNode(Node):
         # Only a valid u_ad shows the MRAC alive (an MRAC that sends only NaN is lost).
         if valid:
             self._ad_seen, self._ad_bad_since = time.monotonic(), None
+            self._back_after_stall('u_ad')
         elif self._ad_bad_since is None:
             self._ad_bad_since = time.monotonic()
         if self.realtime:
@@ -453,24 +464,37 @@ class PlantNode(Node):
 
         The timer fires every WATCHDOG_PERIOD_S; a longer gap is time in which this process did
         not run (SIGSTOP, swap, a long pause) and so could neither send states nor take answers:
-        it does not count against any controller. A gap over STALL_REPORT_S is reported.
+        it does not count against any controller. A gap over STALL_REPORT_S is reported, and
+        the controllers also get STALL_REDISCOVERY_S for DDS to match them with the plant again.
         """
         gap = now - self._last_watch if self._last_watch else 0.0
         self._last_watch = now
         lost = gap - 2 * WATCHDOG_PERIOD_S
         if not self._started or lost <= 0.0:
             return
-        for name in ('_bl_seen', '_ad_seen', '_bl_bad_since', '_ad_bad_since', '_state_wall',
-                     '_sent_wall'):
+        # The controllers' clocks also get the rediscovery time; the re-send clock does not (a
+        # re-send is what brings y_k to a controller that has just matched again).
+        grace = lost + (STALL_REDISCOVERY_S if gap >= STALL_REPORT_S else 0.0)
+        for name, extra in (('_bl_seen', grace), ('_ad_seen', grace), ('_bl_bad_since', grace),
+                            ('_ad_bad_since', grace), ('_state_wall', grace),
+                            ('_sent_wall', lost)):
             if getattr(self, name):
-                setattr(self, name, getattr(self, name) + lost)
+                setattr(self, name, getattr(self, name) + extra)
         if gap >= STALL_REPORT_S:
             self.stalls += 1
             self.stalled_s += gap
+            self._resumed = {'u_bl': now, 'u_ad': now} if self._mrac == 'ok' else {'u_bl': now}
             self._report(DiagnosticStatus.WARN,
                          f'plant stalled for {gap:.2f} s at t = {self.t_ns * 1e-9:.3f} s (its '
                          'own process did not run: SIGSTOP, swap, a long pause); the '
                          "controllers' watchdogs do not count it")
+
+    def _back_after_stall(self, what: str) -> None:
+        """Log how long the first valid ``what`` took after a stall (DDS rediscovery)."""
+        resumed = self._resumed.pop(what, None)
+        if resumed is not None:
+            self.get_logger().info(f'{what} back {time.monotonic() - resumed:.2f} s after the '
+                                   'stall')
 
     @_locked
     def _watch(self) -> None:
