@@ -51,6 +51,7 @@ from cg_analysis import figures
 from cg_analysis.bag_run import read_bag
 from cg_analysis.metrics import as_json, compute_metrics, metrics_table, RunMetrics
 from cg_analysis.nominal import Nominal, nominal_from_bag, nominal_response, sample_time
+from cg_common.cli import OneLineParser
 from cg_common.errors import ParameterError
 from cg_recording.bag_reader import BagError
 from cg_sim.scenario import get_scenario, Scenario
@@ -254,15 +255,8 @@ def _out_problem(out: Path) -> str | None:
     return None
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (``analyse: error: ...``), exit code 2."""
-
-    def error(self, message: str):
-        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog='analyse', description=__doc__.split('\n\n')[0])
+    p = OneLineParser(prog='analyse', description=__doc__.split('\n\n')[0])
     p.add_argument('bags', nargs='*', type=Path, metavar='BAG',
                    help='bag directory or .mcap file')
     p.add_argument('--sim', action='append', default=[], metavar='SCENARIO',

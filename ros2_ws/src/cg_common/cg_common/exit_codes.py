@@ -13,17 +13,24 @@
 # limitations under the License.
 
 """
-Exit codes of the graph's processes and of the supervisor (one list; docs/faults.md).
+Exit codes of the graph's processes, the supervisor and the bag tools (one list; docs/faults.md).
 
 A node and the supervisor use the same number for the same outcome, so the supervisor passes a
 node's verdict on unchanged. 128 + N: ended by signal N (the supervisor only; a node ended by a
 signal exits 0).
+
+``replay`` and ``reindex`` run outside the graph and the supervisor never passes their codes on.
+Their 2 is the graph's (bad input, nothing done); replay's 3 and 4 are documented meanings of its
+own (its ``--help`` and module docstring), kept as users script against them: they have their
+own names here (``EXIT_REPLAY_*``), never to be read as ``EXIT_BASELINE_LOST`` /
+``EXIT_GRAPH_INCOMPLETE``.
 """
 from __future__ import annotations
 
-__all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_BASELINE_LOST', 'EXIT_DISK_FULL', 'EXIT_GRAPH_INCOMPLETE',
-           'EXIT_NODE_DIED', 'EXIT_NO_FREE_DOMAIN', 'EXIT_OK', 'EXIT_OTHER_GRAPH', 'EXIT_TIMEOUT',
-           'EXIT_WRITE_ERROR']
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_BAD_PARAMETERS', 'EXIT_BASELINE_LOST', 'EXIT_DISK_FULL',
+           'EXIT_GRAPH_INCOMPLETE', 'EXIT_NODE_DIED', 'EXIT_NO_FREE_DOMAIN', 'EXIT_OK',
+           'EXIT_OTHER_GRAPH', 'EXIT_REPLAY_NO_ANSWER', 'EXIT_REPLAY_NO_SUBSCRIBER',
+           'EXIT_TIMEOUT', 'EXIT_WRITE_ERROR']
 
 #: The run completed.
 EXIT_OK = 0
@@ -45,3 +52,11 @@ EXIT_WRITE_ERROR = 7
 EXIT_NO_FREE_DOMAIN = 8
 #: The supervisor's wall-time limit was reached.
 EXIT_TIMEOUT = 124
+
+# The bag tools (replay, reindex).
+#: replay, reindex: unusable input (option, bag, topic; reindex: also cannot write), one line.
+EXIT_BAD_INPUT = EXIT_BAD_PARAMETERS
+#: replay: no subscriber / no lock-step consumer within ``--wait-timeout-s``.
+EXIT_REPLAY_NO_SUBSCRIBER = 3
+#: replay, lock-step: no answer within ``--lockstep-timeout-s``.
+EXIT_REPLAY_NO_ANSWER = 4

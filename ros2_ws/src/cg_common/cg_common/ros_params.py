@@ -109,9 +109,10 @@ def _widen_overrides(node: Node, kinds: dict[str, int]) -> None:
     """
     Integer start-up overrides (``-p gamma_z:=50``, a parameter file) of double fields as doubles.
 
-    Declaration applies overrides without the pre-set callbacks, and rclpy offers no public view
-    of them: this edits rclpy's own override table (``Node._parameter_overrides``, present since
-    rclpy 1.0); without it an integer override is refused at start-up as before.
+    No public way in rclpy 7.1.6: declaration applies overrides without the pre-set callbacks,
+    and rcl parses them inside the Node constructor, so they exist only as the private
+    ``Node._parameter_overrides`` (since rclpy 1.0), edited here; if it is missing, an integer
+    override is refused at start-up, as rclpy does.
     """
     overrides = getattr(node, '_parameter_overrides', None)
     if not isinstance(overrides, dict):

@@ -84,10 +84,3 @@ class RunSource:
         if not self.fixed:
             self.run_id = frame_id
         self.runs += 1
-
-    def is_own(self, frame_id: str | None) -> bool:
-        """Return True for a sample of the current run (counts the foreign ones)."""
-        if frame_id is not None and frame_id == self.run_id:
-            return True
-        self.foreign += 1
-        return False

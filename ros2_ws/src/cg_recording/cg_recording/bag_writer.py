@@ -46,28 +46,23 @@ import errno
 import io
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
+from cg_recording.bag_format import (bag_metadata, dump_metadata, dump_yaml, INFINITE_NS,
+                                     METADATA_RECORD, OfferedQos, RECORDING_RECORD, RESERVE_NAME,
+                                     write_metadata_yaml)
 from cg_recording.msg_definition import has_leading_stamp, message_definition, type_hash
+from cg_recording.reindex import finish_in_place, ReindexError
 from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
-import yaml
 
 __all__ = ['BagDiskFullError', 'BagWriter', 'BagWriterError', 'COMPRESSIONS', 'INFINITE_NS',
            'METADATA_RECORD', 'OfferedQos', 'RECORDING_RECORD', 'RESERVE_NAME', 'bag_metadata',
            'dump_metadata', 'is_disk_full', 'qos_profiles_yaml', 'write_metadata_yaml']
 
-#: RMW_DURATION_INFINITE in ns (9223372036 s + 854775807 ns).
-INFINITE_NS = 2 ** 63 - 1
 COMPRESSIONS = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD,
                 'lz4': CompressionType.LZ4}
 _LIBRARY = 'cg_recording.bag_writer (mcap-python, rosbag2 jazzy layout)'
-#: Name of the MCAP Metadata record rosbag2 reads (key ``serialized_metadata``).
-METADATA_RECORD = 'rosbag2'
-#: Name of the MCAP Metadata record written at the start (``custom_data``, ``ros_distro``).
-RECORDING_RECORD = 'cg_bringup.recording'
-#: The reserve file in the bag directory (deleted on close; ``reindex`` deletes a leftover one).
-RESERVE_NAME = '.cg_bringup_reserve'
 #: Reserve = RESERVE_MARGIN + 2 x (what the summary and metadata need now), rounded up to
 #: RESERVE_STEP (measured need: docs/recording-and-analysis.md, "Disk full").
 RESERVE_MARGIN = 16 * 1024
@@ -89,58 +84,9 @@ def is_disk_full(err: BaseException) -> bool:
     return isinstance(err, OSError) and err.errno in _FULL_ERRNOS
 
 
-@dataclass(frozen=True)
-class OfferedQos:
-    """One publisher's offered QoS, in rosbag2's version-9 vocabulary (durations in ns)."""
-
-    history: str = 'keep_last'
-    depth: int = 10
-    reliability: str = 'reliable'
-    durability: str = 'volatile'
-    deadline_ns: int = INFINITE_NS
-    lifespan_ns: int = INFINITE_NS
-    liveliness: str = 'automatic'
-    liveliness_lease_duration_ns: int = INFINITE_NS
-    avoid_ros_namespace_conventions: bool = False
-
-    def as_yaml_dict(self) -> dict[str, Any]:
-        """Return the mapping rosbag2_storage's ``convert<Rosbag2QoS>::encode`` writes."""
-        def dur(ns: int) -> dict[str, int]:
-            return {'sec': int(ns) // 1_000_000_000, 'nsec': int(ns) % 1_000_000_000}
-        return {'history': self.history, 'depth': int(self.depth),
-                'reliability': self.reliability, 'durability': self.durability,
-                'deadline': dur(self.deadline_ns), 'lifespan': dur(self.lifespan_ns),
-                'liveliness': self.liveliness,
-                'liveliness_lease_duration': dur(self.liveliness_lease_duration_ns),
-                'avoid_ros_namespace_conventions': bool(self.avoid_ros_namespace_conventions)}
-
-
-def _dump(data: Any) -> str:
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
-
-
-def dump_metadata(info: Mapping[str, Any]) -> str:
-    """Return the YAML text of a ``bag_metadata`` mapping (the ``serialized_metadata`` value)."""
-    return _dump(dict(info))
-
-
-def write_metadata_yaml(bag_dir: str | Path, info: Mapping[str, Any]) -> Path:
-    """Write ``<bag_dir>/metadata.yaml`` atomically (temp file + rename); return its path."""
-    bag_dir = Path(bag_dir)
-    path = bag_dir / 'metadata.yaml'
-    tmp = bag_dir / 'metadata.yaml.tmp'
-    try:
-        tmp.write_text(_dump({'rosbag2_bagfile_information': dict(info)}))
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
 def qos_profiles_yaml(profiles: list[OfferedQos]) -> str:
     """Return the channel metadata ``offered_qos_profiles``: a YAML list ('' for none)."""
-    return _dump([p.as_yaml_dict() for p in profiles]) if profiles else ''
+    return dump_yaml([p.as_yaml_dict() for p in profiles]) if profiles else ''
 
 
 @dataclass
@@ -176,43 +122,6 @@ def _allocate(fd: int, start: int, end: int) -> None:
     left = end - start
     while left > 0:
         left -= os.write(fd, block[:min(left, len(block))])
-
-
-def _qos_dict(qos: OfferedQos | Mapping[str, Any]) -> dict[str, Any]:
-    return qos.as_yaml_dict() if isinstance(qos, OfferedQos) else dict(qos)
-
-
-def bag_metadata(*, file_name: str, topics: list[dict[str, Any]], start_ns: int,
-                 duration_ns: int, message_count: int, custom_data: dict[str, str],
-                 ros_distro: str) -> dict[str, Any]:
-    """
-    Return the ``rosbag2_bagfile_information`` mapping (version 9) of a one-file MCAP bag.
-
-    ``topics`` holds dicts with keys name, type, qos (list of OfferedQos, or of the mappings
-    ``OfferedQos.as_yaml_dict`` returns, as read back from a channel), type_hash, count.
-    """
-    return {
-        'version': 9,
-        'storage_identifier': 'mcap',
-        'duration': {'nanoseconds': int(duration_ns)},
-        'starting_time': {'nanoseconds_since_epoch': int(start_ns)},
-        'message_count': int(message_count),
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': t['name'], 'type': t['type'],
-                                'serialization_format': 'cdr',
-                                'offered_qos_profiles': [_qos_dict(q) for q in t['qos']],
-                                'type_description_hash': t['type_hash']},
-             'message_count': int(t['count'])}
-            for t in topics],
-        'compression_format': '',
-        'compression_mode': '',
-        'relative_file_paths': [file_name],
-        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': int(start_ns)},
-                   'duration': {'nanoseconds': int(duration_ns)},
-                   'message_count': int(message_count)}],
-        'custom_data': dict(custom_data),
-        'ros_distro': ros_distro,
-    }
 
 
 class _UnbufferedSink:
@@ -312,7 +221,7 @@ class BagWriter:
             self._writer = Writer(self._sink, chunk_size=int(self.chunk_size),
                                   compression=COMPRESSIONS[self.compression])
             self._writer.start(profile='ros2', library=_LIBRARY)
-            self._writer.add_metadata(RECORDING_RECORD, {'custom_data': _dump(self._custom),
+            self._writer.add_metadata(RECORDING_RECORD, {'custom_data': dump_yaml(self._custom),
                                                          'ros_distro': self.ros_distro})
             self._grow_reserve()
         except OSError as err:
@@ -453,8 +362,8 @@ class BagWriter:
         per chunk, metadata indexes, summary offsets, footer) and metadata.yaml.
         """
         info = self.metadata()
-        record = len(_dump(info))
-        yaml_file = len(_dump({'rosbag2_bagfile_information': info}))
+        record = len(dump_yaml(info))
+        yaml_file = len(dump_yaml({'rosbag2_bagfile_information': info}))
         n_channels = len(self._topics)
         chunk_indexes = (self._chunks + 1) * (100 + 10 * n_channels)
         fixed = 1024 + 10 * n_channels  # data end, statistics, indexes, offsets, footer, magic
@@ -540,7 +449,8 @@ class BagWriter:
                 self.reserve_path.unlink(missing_ok=True)
                 self._writer.flush()  # the last chunk first: the rosbag2 record ends the data
                 info = self.metadata()
-                self._writer.add_metadata(METADATA_RECORD, {'serialized_metadata': _dump(info)})
+                self._writer.add_metadata(METADATA_RECORD,
+                                          {'serialized_metadata': dump_yaml(info)})
                 self._writer.finish()
                 self._sink.fsync()
                 self._sink.close()
@@ -555,8 +465,6 @@ class BagWriter:
         return self._finish_failed()
 
     def _finish_failed(self) -> Path:
-        from cg_recording.reindex import finish_in_place, ReindexError
-
         try:
             self._sink.close()
         except OSError:

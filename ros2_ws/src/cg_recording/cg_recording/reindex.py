@@ -23,13 +23,13 @@ partial index; nothing is invented), and writes a new file: the kept bytes verba
 indexes of a last chunk whose own were cut off, the ``rosbag2`` Metadata record, the summary
 (schemas, channels, statistics, chunk / metadata / attachment indexes, summary offsets) and the
 footer, as ``bag_writer.BagWriter.close`` writes them. metadata.yaml comes from the same function
-the recorder uses (``bag_writer.bag_metadata``; custom data and distro from the recording's start
+the recorder uses (``bag_format.bag_metadata``; custom data and distro from the recording's start
 record), so a reindexed bag's metadata.yaml is what the recorder would have written for the
 messages it holds.
 
 The new file is written next to the old one (``<name>.mcap.tmp``) and renamed over it; the
 original stays as ``<name>.mcap.orig`` (a hard link where the file system allows, else renamed).
-A leftover recorder reserve file (``bag_writer.RESERVE_NAME``) is deleted. Do not run it on a bag
+A leftover recorder reserve file (``bag_format.RESERVE_NAME``) is deleted. Do not run it on a bag
 that is still being recorded.
 
 Exit codes of ``reindex``: 0 the bag was repaired, or only metadata.yaml was missing and was
@@ -49,9 +49,10 @@ import sys
 from typing import Any, BinaryIO, Iterator, Sequence
 import zlib
 
-from cg_recording.bag_reader import BagError
-from cg_recording.bag_writer import (bag_metadata, dump_metadata, METADATA_RECORD,
+from cg_common.exit_codes import EXIT_BAD_INPUT
+from cg_recording.bag_format import (bag_metadata, dump_metadata, METADATA_RECORD,
                                      RECORDING_RECORD, RESERVE_NAME, write_metadata_yaml)
+from cg_recording.bag_reader import BagError
 from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
@@ -60,11 +61,9 @@ from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkInde
                           Schema, Statistics, SummaryOffset)
 import yaml
 
-__all__ = ['EXIT_BAD_INPUT', 'ORIG_SUFFIX', 'ReindexError', 'ReindexResult', 'finish_in_place',
+__all__ = ['ORIG_SUFFIX', 'ReindexError', 'ReindexResult', 'finish_in_place',
            'main', 'reindex_bag']
 
-#: Exit code of ``reindex`` for unusable input.
-EXIT_BAD_INPUT = 2
 #: The original file is kept as ``<name>.mcap`` + ORIG_SUFFIX.
 ORIG_SUFFIX = '.orig'
 _MAGIC = b'\x89MCAP0\r\n'
@@ -402,7 +401,7 @@ def _times(scan: _Scan) -> tuple[int, int]:
 
 def _info(scan: _Scan, custom_data: dict[str, str] | None,
           ros_distro: str | None) -> dict[str, Any]:
-    """Return the metadata.yaml mapping of what the scan kept (``bag_writer.bag_metadata``)."""
+    """Return the metadata.yaml mapping of what the scan kept (``bag_format.bag_metadata``)."""
     rec = scan.recording or {}
     if custom_data is None:
         custom_data = _yaml_mapping(rec.get('custom_data', ''))

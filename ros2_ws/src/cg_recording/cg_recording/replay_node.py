@@ -73,6 +73,9 @@ import time
 from typing import Iterator
 
 from cg_common.cdr_vector import read_stamp
+from cg_common.cli import OneLineParser
+from cg_common.exit_codes import (EXIT_BAD_INPUT, EXIT_REPLAY_NO_ANSWER,
+                                  EXIT_REPLAY_NO_SUBSCRIBER)
 from cg_common.install_paths import find_share_file
 from cg_common.interfaces import ADMITTED_TOPICS, FIELDS, GRAPH_LEASE_S
 from cg_common.ros_node import graph_dds_defaults
@@ -88,12 +91,9 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 import yaml
 
-__all__ = ['EXIT_BAD_INPUT', 'EXIT_NO_ANSWER', 'EXIT_NO_SUBSCRIBER', 'Replay', 'ReplayResult',
-           'load_bag', 'main', 'offered_profile', 'replay', 'without_writer_profiles']
+__all__ = ['Replay', 'ReplayResult', 'load_bag', 'main', 'offered_profile', 'replay',
+           'without_writer_profiles']
 
-EXIT_BAD_INPUT = 2
-EXIT_NO_SUBSCRIBER = 3
-EXIT_NO_ANSWER = 4
 #: Depth of the graph's subscriptions (cg_common.interfaces.QOS); --ack-every must stay below it.
 SUBSCRIBER_DEPTH = 1000
 DEFAULT_ACK_EVERY = 100
@@ -348,7 +348,7 @@ class _Player:
                     return
                 raise ReplayError(f'no {count} subscriber(s) on {waiting} within '
                                   f'{timeout_s:g} s (--wait-subscribers {count})',
-                                  EXIT_NO_SUBSCRIBER)
+                                  EXIT_REPLAY_NO_SUBSCRIBER)
             time.sleep(0.05)
 
     def subscribe_answers(self, topic: str, timeout_s: float) -> None:
@@ -361,7 +361,7 @@ class _Player:
             if time.monotonic() >= end:
                 raise ReplayError(f'--lockstep {topic}: no publisher of {topic} within '
                                   f'{timeout_s:g} s (is the consumer running?)',
-                                  EXIT_NO_SUBSCRIBER)
+                                  EXIT_REPLAY_NO_SUBSCRIBER)
             time.sleep(0.05)
         else:
             return
@@ -378,7 +378,7 @@ class _Player:
             if time.monotonic() >= end:
                 raise ReplayError(f'--lockstep {topic}: cannot subscribe to the publisher of '
                                   f'{topic} ({type_name}) within {timeout_s:g} s',
-                                  EXIT_NO_SUBSCRIBER)
+                                  EXIT_REPLAY_NO_SUBSCRIBER)
             time.sleep(0.05)
 
     def _on_answer(self, data: bytes) -> None:
@@ -475,7 +475,7 @@ class _Player:
                 raise ReplayError(
                     f'--lockstep {topic}: no answer stamped {t_ns * 1e-9:.9g} s (sample {k + 1} '
                     f'of {n}) within {timeout_s:g} s; is the consumer fresh and subscribed to '
-                    'every replayed topic?', EXIT_NO_ANSWER)
+                    'every replayed topic?', EXIT_REPLAY_NO_ANSWER)
             self.executor.spin_once(timeout_sec=min(left, 0.1))
         self.answers.discard(t_ns)
         self.result.answered += 1
@@ -559,15 +559,8 @@ def replay(bag: Path, *, rate: float | None = None, topics: list[str] | None = N
     return result
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (``replay: error: ...``), exit code 2."""
-
-    def error(self, message: str):
-        self.exit(EXIT_BAD_INPUT, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog='replay', description=__doc__.split('\n\n')[0])
+    p = OneLineParser(prog='replay', description=__doc__.split('\n\n')[0])
     p.add_argument('bag', type=Path, help='bag directory or .mcap file')
     p.add_argument('--rate', type=float, default=None,
                    help='playback speed factor (0: as fast as possible; default 1, and no time '
