@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 from typing import Optional
 
-from benchlib import Row, print_table
+from benchlib import BENCH_DIR, Row, print_table
 from graphrun import CpuSampler, cleanup, run_graph_bench
 import ref_simulator
 
@@ -30,6 +30,17 @@ __all__ = ['PER_STEP_TOPICS', 'bag_counts', 'rows']
 PER_STEP_TOPICS = ('/plant/state', '/plant/applied', '/reference', '/baseline/output',
                    '/mrac/output')
 TARGET_STEPS_PER_S = 3000.0
+
+
+def executor_env() -> dict[str, str]:
+    """Environment that makes the graph's nodes spin a SingleThreadedExecutor.
+
+    ``executor_single/sitecustomize.py`` first on PYTHONPATH: it calls
+    ``cg_common.ros_node.set_default_executor`` in each process.
+    """
+    paths = [os.path.join(BENCH_DIR, 'executor_single'), BENCH_DIR]
+    paths += [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
+    return {'PYTHONPATH': os.pathsep.join(paths)}
 
 
 def bag_counts(bag: Path) -> dict[str, int]:
@@ -140,9 +151,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument('--no-ahead', action='store_true',
                    help=f'skip the runs with the reference {AHEAD_SAMPLES} samples ahead')
     p.add_argument('--executor', choices=('events', 'single'),
-                   help="CG_MRAC_EXECUTOR for the nodes (default: the nodes' own default)")
+                   help="the nodes' executor (default: the nodes' own, events)")
     a = p.parse_args(argv)
-    env = {'CG_MRAC_EXECUTOR': a.executor} if a.executor else None
+    env = executor_env() if a.executor == 'single' else None
     print_table(rows(duration_s=a.duration_s, plain=not a.no_plain, extra_env=env,
                      ahead=not a.no_ahead))
 

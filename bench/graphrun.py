@@ -130,7 +130,7 @@ def run_graph_bench(*, scenario: str = 'fig3_aft', mode: str = 'lockstep', durat
     timeout_s : wall-time limit (s), passed on as ``--timeout-s``.
     log_dir : node logs; default a fresh temp directory.
     on_running : called every ``poll_s`` seconds with node name -> pid while the graph runs.
-    extra_env : environment additions (e.g. ``CG_MRAC_EXECUTOR``).
+    extra_env : environment additions (e.g. ``bench_lockstep.executor_env()``).
     """
     log_dir = Path(log_dir or tempfile.mkdtemp(prefix='cg_bench_graph_'))
     env = ros_env()

@@ -9,7 +9,7 @@ three signals 0-50 ms apart: to each node when it reaches a phase of its start (
 /proc: the entry point's handler in place, numpy or rclpy loaded, rclpy.init started, its first
 log line), or to the whole group and then to each node, at delays after start and while the
 graph runs. A signal before the entry point's handler exists (Python's start-up, setuptools'
-script preamble: the first ~50-150 ms) is not covered (``cg_common.entry``).
+script preamble) is not covered (``cg_common.entry``).
 """
 from __future__ import annotations
 

@@ -34,9 +34,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'analyse = cg_common.entry:analyse',
-            'study = cg_common.entry:study',
-            'paper_repro = cg_common.entry:paper_repro',
+            'analyse = cg_analysis.analyse_main:main',
+            'study = cg_analysis.study_main:main',
+            'paper_repro = cg_analysis.paper_repro_main:main',
         ],
     },
 )

@@ -34,7 +34,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'baseline_node = cg_common.entry:baseline_node',
+            'baseline_node = cg_baseline.baseline_node_main:main',
         ],
     },
 )

@@ -38,8 +38,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'supervisor = cg_common.entry:supervisor',
-            'demo = cg_common.entry:demo',
+            'supervisor = cg_bringup.supervisor_main:main',
+            'demo = cg_bringup.demo_main:main',
         ],
     },
 )

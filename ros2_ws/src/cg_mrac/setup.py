@@ -34,7 +34,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'mrac_node = cg_common.entry:mrac_node',
+            'mrac_node = cg_mrac.mrac_node_main:main',
         ],
     },
 )

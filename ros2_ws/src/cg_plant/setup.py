@@ -34,8 +34,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'plant_node = cg_common.entry:plant_node',
-            'reference_node = cg_common.entry:reference_node',
+            'plant_node = cg_plant.plant_node_main:main',
+            'reference_node = cg_plant.reference_node_main:main',
         ],
     },
 )

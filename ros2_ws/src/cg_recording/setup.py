@@ -34,9 +34,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'recorder = cg_common.entry:recorder',
-            'reindex = cg_common.entry:reindex',
-            'replay = cg_common.entry:replay',
+            'recorder = cg_recording.recorder_main:main',
+            'reindex = cg_recording.reindex_main:main',
+            'replay = cg_recording.replay_main:main',
         ],
     },
 )

@@ -40,7 +40,7 @@ from collections import deque
 
 from cg_common.node_settings import RunIdSettings, SampleTimeSettings, StateInputSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
-from cg_common.ros_node import publisher_qos, subscriber_qos, UnmatchedPublishers
+from cg_common.ros_node import publisher_qos, RunHooks, subscriber_qos, UnmatchedPublishers
 from cg_common.ros_params import SettingsParameters
 from cg_common.run_source import FOREIGN, NEW_RUN, RunSource
 from cg_common.sample_pairing import AHEAD, DUPLICATE, OK, SamplePairing, STALE
@@ -57,7 +57,7 @@ DIAGNOSTICS_PERIOD_S = 1.0
 _EARLY_REFERENCES = 1024
 
 
-class ControllerNode(Node):
+class ControllerNode(Node, RunHooks):
     """Base of the baseline and MRAC nodes (see module docstring)."""
 
     def __init__(self, name: str) -> None:

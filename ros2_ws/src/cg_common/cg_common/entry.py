@@ -13,34 +13,37 @@
 # limitations under the License.
 
 """
-The console-script entry points of every cg-mrac package: signals are safe from the first line.
+What a console script does before it imports its node or tool: signals are safe from its start.
 
-A node (plant_node, baseline_node, mrac_node, reference_node, recorder) is started by
-``run_node(target)``: before its module (numpy, scipy, rclpy: hundreds of ms) is imported, SIGINT
-and SIGTERM get a handler that only notes the signal (``stop_signal()``). That handler stays for
-the life of the process and is never put back to Python's default, so no signal, however many
-and whenever they come, raises KeyboardInterrupt: not in an import, not in ``rclpy.init``, not in
-a callback C++ makes into Python while the node is destroyed (there an exception is
-``std::terminate``, exit -6). ``cg_common.ros_node.run`` checks the flag before it creates the node
-and between spins; a signal before the node's ``main`` ran ends the process at once. Once
+Each executable's console script is ``<package>.<name>_main:main`` (``plant_node =
+cg_plant.plant_node_main:main``), a module that imports nothing but this one, so that its
+``main`` runs before numpy, scipy and rclpy are imported (most of a node's start-up). That
+``main`` calls ``run_node(load)`` or ``run_tool(load)``; ``load`` imports the node's or tool's
+module (``cg_plant.plant_node``) and returns its ``main``.
+
+A node (plant_node, baseline_node, mrac_node, reference_node, recorder): ``run_node`` first gives
+SIGINT and SIGTERM a handler that only notes the signal (``stop_signal()``). That handler stays
+for the life of the process and is never put back to Python's default, so no signal, however
+many and whenever they come, raises KeyboardInterrupt: not in an import, not in ``rclpy.init``,
+not in a callback C++ makes into Python while the node is destroyed (there an exception is
+``std::terminate``, exit -6). ``cg_common.ros_node.run`` checks the flag before it creates the
+node and between spins; a signal before the node's ``main`` ran ends the process at once. Once
 ``main`` returned, both signals are ignored (the process is exiting). A node ended by a signal
 exits 0; a node that ended the run itself keeps its own code (plant: 3, 4; bad parameters: 2).
 
 A tool (supervisor, reindex, replay, analyse, study, demo, paper_repro) keeps Ctrl-C as
-KeyboardInterrupt, so a long computation stays interruptible; ``run_tool(target)`` turns an
-interrupt that reaches it into one line and exit code 130 (128 + SIGINT) instead of a traceback,
-also one during the tool's imports. SIGTERM keeps its default action for the tools (the
-supervisor handles both signals itself while it runs the graph).
+KeyboardInterrupt, so a long computation stays interruptible; ``run_tool`` turns an interrupt
+that reaches it into one line and exit code 130 (128 + SIGINT) instead of a traceback, also one
+during the tool's imports. SIGTERM keeps its default action for the tools (the supervisor
+handles both signals itself while it runs the graph).
 
-Not covered: a signal before this module runs, in the first ~50-150 ms of the process
-(47-73 ms measured on the 2-core development machine at load 2.6, 144 ms seen under more load):
-Python's start-up and the preamble of the console script that setuptools generates (it imports
-``importlib.metadata``). There SIGINT is Python's KeyboardInterrupt (a traceback; before the
-first ~10 ms, the default action), SIGTERM the default action (exit -15).
+Not covered: a signal before the console script's ``main`` runs: Python's start-up and the
+preamble of the script setuptools generates (it imports ``importlib.metadata``). There SIGINT is
+Python's KeyboardInterrupt (a traceback; at the very start, the default action), SIGTERM the
+default action (exit -15).
 """
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import sys
@@ -53,6 +56,9 @@ __all__ = ['EXIT_INTERRUPTED', 'STOP_SIGNALS', 'catch_stop_signals', 'run_node',
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Exit code of a tool interrupted by Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 128 + signal.SIGINT
+
+#: What ``load`` returns: the node's or tool's ``main`` (its return value is the exit code).
+Main = Callable[[], Any]
 
 _received: list[int] = []
 
@@ -74,12 +80,7 @@ def stop_signal() -> int | None:
     return _received[0] if _received else None
 
 
-def _load(target: str) -> Callable[[], Any]:
-    module, _, attr = target.partition(':')
-    return getattr(importlib.import_module(module), attr)
-
-
-def _call(main: Callable[[], Any]) -> int:
+def _call(main: Main) -> int:
     """Call ``main`` the way a console script does; return its exit code."""
     try:
         code = main()
@@ -95,17 +96,17 @@ def _program() -> str:
     return os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else 'cg-mrac'
 
 
-def run_node(target: str) -> NoReturn:
+def run_node(load: Callable[[], Main]) -> NoReturn:
     """
-    Run the node whose ``main`` is ``target`` ('package.module:function'); exit with its code.
+    Catch SIGINT/SIGTERM, then import and run a node (``load()()``); exit with its code.
 
-    SIGINT/SIGTERM only set a flag from here on; one that came before ``main`` ran ends the
-    process with exit 0 and a one-line notice, without starting the node.
+    SIGINT/SIGTERM only set a flag from here on; one that came before the node's ``main`` ran
+    ends the process with exit 0 and a one-line notice, without starting the node.
     """
     catch_stop_signals()
     code = 0
     try:
-        main = _load(target) if stop_signal() is None else None
+        main = load() if stop_signal() is None else None
         if main is not None and stop_signal() is None:
             code = _call(main)
         else:
@@ -118,16 +119,16 @@ def run_node(target: str) -> NoReturn:
     sys.exit(code)
 
 
-def run_tool(target: str) -> NoReturn:
+def run_tool(load: Callable[[], Main]) -> NoReturn:
     """
-    Run the tool whose ``main`` is ``target``; Ctrl-C is one line and exit code 130.
+    Import and run a tool (``load()()``); exit with its code, Ctrl-C is one line and code 130.
 
     Python's KeyboardInterrupt stays the tool's Ctrl-C; once one reaches this function, SIGINT
     is ignored while the process exits (the second of a launch's two SIGINTs changes nothing).
     """
     try:
         try:
-            code = _call(_load(target))
+            code = _call(load())
         except KeyboardInterrupt:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             raise
@@ -136,34 +137,3 @@ def run_tool(target: str) -> NoReturn:
         print(f'{_program()}: interrupted', file=sys.stderr, flush=True)
         code = EXIT_INTERRUPTED
     sys.exit(code)
-
-
-def _node(target: str) -> Callable[[], NoReturn]:
-    def entry() -> NoReturn:
-        run_node(target)
-    entry.__doc__ = f'Console script of {target} (a node; see ``run_node``).'
-    entry.target = target  # what it runs ('package.module:function')
-    return entry
-
-
-def _tool(target: str) -> Callable[[], NoReturn]:
-    def entry() -> NoReturn:
-        run_tool(target)
-    entry.__doc__ = f'Console script of {target} (a tool; see ``run_tool``).'
-    entry.target = target
-    return entry
-
-
-# The console_scripts of the packages' setup.py ('plant_node = cg_common.entry:plant_node').
-plant_node = _node('cg_plant.plant_node:main')
-baseline_node = _node('cg_baseline.baseline_node:main')
-mrac_node = _node('cg_mrac.mrac_node:main')
-reference_node = _node('cg_plant.reference_node:main')
-recorder = _node('cg_recording.recorder_node:main')
-reindex = _tool('cg_recording.reindex:main')
-replay = _tool('cg_recording.replay_node:main')
-supervisor = _tool('cg_bringup.supervisor:main')
-analyse = _tool('cg_analysis.analyse:main')
-study = _tool('cg_analysis.study:main')
-demo = _tool('cg_bringup.demo:main')
-paper_repro = _tool('cg_analysis.paper_repro:main')

@@ -20,11 +20,11 @@ SIGINT/SIGTERM arrives, and shuts down without a traceback: the signals set a fl
 (``cg_common.entry``) checked between callbacks, so no callback is cut off half-way and the
 context stays valid until the node has logged its summary and been destroyed. Any number of
 signals at any time end the node with exit code 0. A node whose parameters are bad exits with
-code 2 and a one-line error naming the parameter. The recorder runs in the same loop, with the
-hooks ``run`` offers (its own turn of the loop, a drain after a signal, an exit code set when
-its bag is closed). Every node has the real-time parameters of ``cg_common.rt_settings``
-(``rt_priority``, ``cpu_affinity``, ``lock_memory``; off by default), declared and applied here
-once the node is created; a refusal by the OS is a WARN and the node runs normally.
+code 2 and a one-line error naming the parameter. A node shapes the loop through ``RunHooks``
+(its own turn of the loop, a drain after it ended, a last word before it is destroyed, an exit
+code). Every node has the real-time parameters of ``cg_common.rt_settings`` (``rt_priority``,
+``cpu_affinity``, ``lock_memory``; off by default), declared and applied here once the node is
+created; a refusal by the OS is a WARN and the node runs normally.
 """
 from __future__ import annotations
 
@@ -43,13 +43,13 @@ import rclpy
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['UnmatchedPublishers', 'admitted', 'apply_node_rt', 'graph_dds_defaults',
-           'publisher_qos', 'run', 'subscriber_qos']
+__all__ = ['RunHooks', 'UnmatchedPublishers', 'admitted', 'apply_node_rt', 'graph_dds_defaults',
+           'make_executor', 'publisher_qos', 'run', 'set_default_executor', 'subscriber_qos']
 
 SPIN_TIMEOUT_S = 0.1
 #: The graph's Fast DDS profiles (config/fastdds_graph.xml, docker/fastdds_udp.xml) name their
@@ -138,17 +138,68 @@ class UnmatchedPublishers:
         return sum(self.counts.values())
 
 
+class RunHooks:
+    """
+    What ``run`` calls on the node it runs; a node class overrides what it needs.
+
+    The defaults are a plain node's: no exit code of its own, ``spin_once`` as a turn of the
+    loop, nothing to drain, nothing to say at the end. (Named so as not to collide with rclpy's
+    ``LifecycleNode.on_shutdown(state)`` transition callback.)
+    """
+
+    #: Set by the node to end the loop with this exit code; None: the loop goes on.
+    exit_code: int | None = None
+
+    def serve(self) -> None:
+        """
+        Do one turn of ``run``'s loop, within about SPIN_TIMEOUT_S.
+
+        Default: ``self.executor.spin_once(SPIN_TIMEOUT_S)`` (``self.executor``: the executor
+        ``run`` added the node to). The recorder takes its messages in batches here.
+        """
+        self.executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+
+    def drain(self) -> None:
+        """
+        Finish what is in flight once the loop ended, however; the context is still valid.
+
+        ``stop_signal()`` says whether a signal ended the loop. Default: nothing.
+        """
+
+    def before_shutdown(self) -> None:
+        """
+        Say the last word (summary, closing a file): ``run``'s last call, also after an error.
+
+        The executor and the context are still there; it may still set ``exit_code``. Default:
+        nothing.
+        """
+
+
 def make_executor() -> Executor:
     """
-    Return the executor of the graph's nodes.
+    Return the executor of the graph's nodes: the default of ``run``'s ``executor_factory``.
 
-    rclpy's EventsExecutor (C++ event queue, much less overhead per message) unless
-    ``CG_MRAC_EXECUTOR=single`` asks for the SingleThreadedExecutor.
+    rclpy's EventsExecutor (C++ event queue, much less overhead per message), unless
+    ``set_default_executor`` chose another factory.
     """
-    if os.environ.get('CG_MRAC_EXECUTOR', 'events') != 'single':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
+    if _default_executor is not None:
+        return _default_executor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
+_default_executor: Callable[[], Executor] | None = None
+
+
+def set_default_executor(factory: Callable[[], Executor] | None) -> None:
+    """
+    Make ``make_executor`` return ``factory()`` from now on (None: the EventsExecutor again).
+
+    A hook for the benchmarks (``bench/bench_lockstep.py --executor single``), which compare
+    executors in the graph's own processes; the nodes themselves never call it.
+    """
+    global _default_executor
+    _default_executor = factory
 
 
 def graph_dds_defaults(environ=None) -> list[str]:
@@ -211,25 +262,19 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None, *,
     SIGINT and SIGTERM only set a flag (``cg_common.entry``; the console scripts set it up before
     the node's imports, ``run`` does if nobody did). It is checked before the node is created and
     between spins (every SPIN_TIMEOUT_S at the latest); then the node logs its summary
-    (``on_shutdown``) while the context is still valid, the executor and the node are destroyed
-    and rclpy is shut down. The handler is never put back: a signal during the teardown, where
-    C++ calls back into Python, has nothing to raise.
+    (``before_shutdown``) while the context is still valid, the executor and the node are
+    destroyed and rclpy is shut down. The handler is never put back: a signal during the
+    teardown, where C++ calls back into Python, has nothing to raise.
 
-    The node may have (all optional):
-
-    - ``exit_code``: set by the node to end the loop (None until then).
-    - ``serve()``: one turn of the loop instead of ``executor.spin_once(SPIN_TIMEOUT_S)``, done
-      within about SPIN_TIMEOUT_S (``node.executor`` is the executor): the recorder takes its
-      messages in batches there.
-    - ``drain()``: once the loop ended, however (``stop_signal()`` says whether a signal ended
-      it), the context still valid: finish what is in flight.
-    - ``on_shutdown()``: last, also after an error; it may still set ``exit_code``.
+    The node's ``RunHooks`` shape the loop (a node that is not a ``RunHooks`` gets the
+    defaults): ``serve()`` until ``exit_code`` is set or a signal came, then ``drain()``, and
+    ``before_shutdown()`` last, also after an error.
 
     Once created, the node gets its real-time parameters (``apply_node_rt``); before rclpy is
     initialised, ``graph_dds_defaults`` sets what the C libraries need.
 
     ``executor_factory`` makes the executor (``make_executor``: the graph's). Exit code:
-    ``node.exit_code`` after ``on_shutdown`` (None: 0, so 0 when a signal ended the node),
+    ``node.exit_code`` after ``before_shutdown`` (None: 0, so 0 when a signal ended the node),
     EXIT_BAD_PARAMETERS for bad parameters (one line), ``err.exit_code`` for a ``StartError``.
     """
     catch_stop_signals()
@@ -243,19 +288,14 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None, *,
     try:
         if stop_signal() is None:
             node = make_node()
+            hooks = node if isinstance(node, RunHooks) else _Defaults(node)
         if node is not None and stop_signal() is None:
             apply_node_rt(node)
             executor = executor_factory()
             executor.add_node(node)
-            serve = getattr(node, 'serve', None)
-            while stop_signal() is None and getattr(node, 'exit_code', None) is None:
-                if serve is None:
-                    executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-                else:
-                    serve()
-            drain = getattr(node, 'drain', None)
-            if drain is not None:
-                drain()
+            while stop_signal() is None and hooks.exit_code is None:
+                hooks.serve()
+            hooks.drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, InvalidParameterTypeException, InvalidParameterValueException,
@@ -267,14 +307,24 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None, *,
         code = err.exit_code
     finally:
         if node is not None:
-            shutdown_hook = getattr(node, 'on_shutdown', None)
-            if shutdown_hook is not None:
-                shutdown_hook()
+            hooks.before_shutdown()
         if executor is not None:
             executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     if code is None:
-        code = getattr(node, 'exit_code', None) or 0
+        code = (hooks.exit_code if node is not None else None) or 0
     return code
+
+
+class _Defaults(RunHooks):
+    """``RunHooks``' defaults for a node that is not a ``RunHooks``."""
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+
+    @property
+    def executor(self) -> Executor | None:
+        """Return the node's executor."""
+        return self._node.executor

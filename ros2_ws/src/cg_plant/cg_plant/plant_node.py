@@ -61,7 +61,7 @@ from cg_common.exit_codes import EXIT_BASELINE_LOST, EXIT_GRAPH_INCOMPLETE, EXIT
 from cg_common.interfaces import FIELDS, MATCHED_KEY, NODE_NAMES
 from cg_common.node_settings import RunIdSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
-from cg_common.ros_node import (admitted, publisher_qos, run, subscriber_qos,
+from cg_common.ros_node import (admitted, publisher_qos, run, RunHooks, subscriber_qos,
                                 UnmatchedPublishers)
 from cg_common.ros_params import SettingsParameters
 from cg_common.rt_settings import RT_OFF
@@ -117,7 +117,7 @@ def _locked(method):
     return locked
 
 
-class PlantNode(Node):
+class PlantNode(Node, RunHooks):
     """Pitch plant simulator, lock-step or real-time (see module docstring)."""
 
     def __init__(self) -> None:
@@ -596,7 +596,7 @@ class PlantNode(Node):
                                       f'within {DRAIN_ACK_S:g} s of the end: a recording may '
                                       'lack the last samples')
 
-    def on_shutdown(self) -> None:
+    def before_shutdown(self) -> None:
         """Log the run summary (steps/s, faults, the real-time report)."""
         self._stop_clock()
         self.get_logger().info('summary: ' + ', '.join(f'{k}={v}' for k, v in self._values()))

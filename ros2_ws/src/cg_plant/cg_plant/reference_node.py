@@ -33,7 +33,8 @@ from __future__ import annotations
 from cg_common.interfaces import NODE_NAMES
 from cg_common.node_settings import RunIdSettings, SampleTimeSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
-from cg_common.ros_node import publisher_qos, run, subscriber_qos, UnmatchedPublishers
+from cg_common.ros_node import (publisher_qos, run, RunHooks, subscriber_qos,
+                                UnmatchedPublishers)
 from cg_common.ros_params import SettingsParameters
 from cg_common.run_source import FOREIGN, NEW_RUN, RunSource
 from cg_common.sample_pairing import DUPLICATE, OK, SamplePairing
@@ -46,7 +47,7 @@ from sensor_msgs.msg import JointState
 __all__ = ['ReferenceNode', 'main']
 
 
-class ReferenceNode(Node):
+class ReferenceNode(Node, RunHooks):
     """Publishes r(t_k) stamped t_k, driven by /plant/state."""
 
     def __init__(self) -> None:

@@ -55,7 +55,7 @@ It runs in the nodes' shared loop (``cg_common.ros_node.run``) on a SingleThread
 (on the EventsExecutor the lock-step graph with the recorder ran at 0.59x, docs/benchmarks.md),
 taking queued messages in batches (``take_serialized``) in its own turn of the loop (``serve``).
 SIGINT / SIGTERM: take what is still queued (``drain``), then write the summary and
-metadata.yaml (``on_shutdown``).
+metadata.yaml (``before_shutdown``).
 
 Disk full: one line ``no space left on <bag dir> after N messages``, recording stops, the bag is
 finished with what fits (every message in a complete chunk; summary and metadata.yaml, using the
@@ -78,7 +78,7 @@ from cg_common.cdr_vector import read_stamp
 from cg_common.errors import ParameterError, StartError
 from cg_common.exit_codes import EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_WRITE_ERROR
 from cg_common.interfaces import FIELDS, MATCHED_KEY, NODE_NAMES, QOS, TOPICS
-from cg_common.ros_node import run, SPIN_TIMEOUT_S
+from cg_common.ros_node import run, RunHooks, SPIN_TIMEOUT_S
 from cg_common.ros_params import SettingsParameters
 from cg_common.ros_qos import policy
 from cg_recording.bag_writer import BagDiskFullError, BagWriter, BagWriterError, OfferedQos
@@ -329,7 +329,7 @@ class ParameterSnapshots:
             self._drop(fqn)
 
 
-class Recorder(Node):
+class Recorder(Node, RunHooks):
     """Subscribes raw to the selected topics and appends every message to a ``BagWriter``."""
 
     #: Messages taken per callback at most (then the executor serves the other topics).
@@ -670,7 +670,7 @@ class Recorder(Node):
         """Topic -> publishers matched by its subscription (volatile: what we may miss)."""
         return {t: sub.get_publisher_count() for t, sub in self._subs.items()}
 
-    # -- the run loop (cg_common.ros_node.run) ------------------------------------------------
+    # -- the run loop (cg_common.ros_node.RunHooks) ---------------------------------------------
     def serve(self) -> None:
         """
         One turn of ``run``'s loop: take what is queued; when nothing is, let messages gather.
@@ -711,7 +711,7 @@ class Recorder(Node):
             elif time.monotonic() - quiet_since >= quiet_s:
                 break
 
-    def on_shutdown(self) -> None:
+    def before_shutdown(self) -> None:
         """
         Finish the bag (``close``) and say 'closed' on /diagnostics: ``run``'s last call.
 

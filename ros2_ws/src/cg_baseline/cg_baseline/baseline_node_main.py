@@ -1,0 +1,35 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Console script ``baseline_node``: ``cg_baseline.baseline_node.main`` (``cg_common.entry``)."""
+from __future__ import annotations
+
+from typing import Any, Callable, NoReturn
+
+from cg_common.entry import run_node
+
+
+def _load() -> Callable[[], Any]:
+    # Imported once SIGINT/SIGTERM only set a flag: numpy, scipy, rclpy take most of start-up.
+    from cg_baseline.baseline_node import main as baseline_node_main
+    return baseline_node_main
+
+
+def main() -> NoReturn:
+    """Run ``cg_baseline.baseline_node.main``, SIGINT/SIGTERM handled before its imports."""
+    run_node(_load)
+
+
+if __name__ == '__main__':
+    main()
