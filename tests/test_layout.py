@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 import xml.etree.ElementTree as ET
 
@@ -63,3 +64,64 @@ def test_no_package_holds_much_more_than_a_third_of_the_code():
     total = sum(lines.values())
     worst = max(lines, key=lines.get)
     assert lines[worst] <= 0.36 * total, f'{worst}: {lines[worst]} of {total} lines'
+
+
+def _console_scripts(pkg: str) -> dict[str, str]:
+    """Return executable -> 'module:function' from ``pkg``'s setup.py (read, not run)."""
+    for node in ast.walk(ast.parse((SRC / pkg / 'setup.py').read_text())):
+        if isinstance(node, ast.keyword) and node.arg == 'entry_points':
+            scripts = ast.literal_eval(node.value).get('console_scripts', [])
+            return dict((part.strip() for part in line.split('=', 1)) for line in scripts)
+    return {}
+
+
+def _defines_main(path: Path) -> bool:
+    return any(isinstance(node, ast.FunctionDef) and node.name == 'main'
+               for node in ast.parse(path.read_text()).body)
+
+
+@pytest.mark.parametrize('pkg', ORDER)
+def test_every_console_script_is_the_main_of_a_module_of_its_own_package(pkg):
+    for exe, target in _console_scripts(pkg).items():
+        module, _, function = target.partition(':')
+        parts = module.split('.')
+        assert len(parts) == 2 and parts[0] == pkg and function == 'main', \
+            f'{pkg}/setup.py: {exe} = {target}; expected {pkg}.<module>:main'
+        path = SRC / pkg / pkg / f'{parts[1]}.py'
+        assert path.is_file(), f'{pkg}/setup.py: {exe} = {target}: no {path.relative_to(SRC)}'
+        assert _defines_main(path), f'{path.relative_to(SRC)} defines no main() ({exe})'
+
+
+def _docstrings(tree: ast.AST) -> set[int]:
+    """Return the ids of the docstring nodes of a module, its classes and functions."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                out.add(id(body[0].value))
+    return out
+
+
+def _named_modules(path: Path) -> set[str]:
+    """Return every 'cg_<pkg>.<module>' of ros2_ws/src that a string in ``path``'s code names."""
+    tree = ast.parse(path.read_text())
+    skip = _docstrings(tree)
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in skip:
+            for pkg, mod in re.findall(r'\b(cg_[a-z]+)\.([a-z_]\w*)', node.value):
+                if pkg in PACKAGES and ((SRC / pkg / pkg / f'{mod}.py').is_file()
+                                        or (SRC / pkg / pkg / mod).is_dir()):
+                    found.add(f'{pkg}.{mod}')
+    return found
+
+
+@pytest.mark.parametrize('pkg', ORDER)
+def test_no_module_names_a_higher_packages_module_in_a_string(pkg):
+    """An import by name (importlib, an entry-point table) is a dependency no import check sees."""
+    above = set(ORDER[ORDER.index(pkg) + 1:])
+    for path in _modules(pkg):
+        named = {m for m in _named_modules(path) if m.split('.')[0] in above}
+        assert not named, f'{path.relative_to(SRC)} names {sorted(named)} of a package above ' \
+            f'{pkg} (docs/design.md: dependencies point one way)'
