@@ -7,7 +7,6 @@ written (one line, e.g. "no space left on DIR"; no partial file is left).
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import subprocess
@@ -17,11 +16,11 @@ import matplotlib.image
 import numpy as np
 import pytest
 from cg_testing.recording import graph_scenario, ros_executable
-from synthetic_bags import parameter_event, write_run_bag
+from synthetic_bags import write_run_bag
 
-from cg_analysis.analyse import main as analyse_main
-from cg_analysis.bag_run import LEGACY_FIELDS, read_bag
+from cg_analysis.bag_run import read_bag
 from cg_analysis.metrics import compute_metrics
+from cg_common.interfaces import EARLIER_FIELDS, FIELDS
 from cg_sim.simulator import simulate
 
 DT_NS = 10_000_000
@@ -139,7 +138,7 @@ def test_a_bag_without_run_ids_keeps_every_sample(sim, tmp_path):
     np.testing.assert_array_equal(run.result.y_ref[100:200], sim.y_ref[100:200] + 1.0)
 
 
-# ---- the dead zone of every law, and bags with the older /mrac/output names ------------------
+# ---- the dead zone of every law, and bags of the earlier /mrac/output layout ------------------
 def test_an_in_process_normalised_run_has_the_dead_zone_the_law_applied():
     scenario = graph_scenario().replace(law='normalised')
     res = simulate(scenario)
@@ -153,28 +152,15 @@ def test_an_in_process_normalised_run_has_the_dead_zone_the_law_applied():
     assert not np.array_equal(res.in_deadzone, res.e_norm <= cfg.epsilon)
 
 
-@pytest.mark.parametrize('law', [None, 'paper', 'integral', 'normalised'])
-def test_a_bag_with_the_old_mrac_names_is_read_with_a_notice(law, tmp_path):
-    scenario = graph_scenario().replace(law=law or 'paper')
-    res = simulate(scenario)
-    # the old node wrote the paper law's epsilon in the dead zone's place, whatever the law
-    old = dataclasses.replace(res, dead_zone=np.full(len(res), scenario.mrac.epsilon))
-    bag = write_run_bag(tmp_path / 'old', old, DT_NS, mrac_fields=LEGACY_FIELDS['/mrac/output'],
-                        params=[(0, parameter_event('mrac', {'law': law}))] if law else ())
+def test_a_bag_of_the_earlier_mrac_layout_reads_the_fields_added_since_as_0(sim, tmp_path):
+    earlier = EARLIER_FIELDS['/mrac/output'][0]
+    bag = write_run_bag(tmp_path / 'earlier', sim, DT_NS, mrac_fields=earlier)
     run = read_bag(bag)
-    np.testing.assert_array_equal(run.result.e_norm, res.e_norm)
-    np.testing.assert_array_equal(run.result.in_deadzone, res.in_deadzone)
-    notices = [n for n in run.info.notices if 'old fields gamma_z, gamma_r, epsilon' in n]
-    assert len(notices) == 1, run.info.notices
-    if law == 'normalised':
-        assert np.all(np.isnan(run.result.dead_zone)) and 'no dead zone read' in notices[0]
-        out = tmp_path / 'analysis'
-        assert analyse_main([str(bag), '--sim', 'fig2_aft', '--dt-s', '0.01', '--duration-s',
-                             '6', '--no-fig2', '--out', str(out)]) == 0  # no dead zone line
-        assert (out / 'figure3.png').is_file() and (out / 'comparison.png').is_file()
-    else:
-        np.testing.assert_array_equal(run.result.dead_zone, res.dead_zone)  # = epsilon
-        assert ('law is not in the bag' in notices[0]) == (law is None)
+    np.testing.assert_array_equal(run.result.e_norm, sim.e_norm)
+    np.testing.assert_array_equal(run.result.dead_zone, sim.dead_zone)
+    assert not run.undecodable_samples.get('/mrac/output')
+    added = FIELDS['/mrac/output'][len(earlier):]
+    assert added and 'e_dz' in added
 
 
 # ---- output directory problems -----------------------------------------------------------

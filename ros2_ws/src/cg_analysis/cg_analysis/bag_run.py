@@ -35,12 +35,6 @@ with one notice (its text capped). Bags recorded before run ids existed have an 
 every sample is kept. The
 /plant/applied ``mrac_ok`` flag of every row is in ``BagRun.mrac_ok`` (MRAC fallback intervals).
 
-Bags recorded before /mrac/output carried ``gain_z``, ``gain_r``, ``dead_zone`` have ``gamma_z``,
-``gamma_r``, ``epsilon`` in their places (``LEGACY_FIELDS``): the paper law's settings, whatever
-the law. They are read with a notice: ``epsilon`` is the dead zone when the law was un-normalised
-(paper, alpha_only, integral) or the bag does not say; for a normalised law the dead zone it
-applied (epsilon_n m, m per sample) is not in the bag, and ``dead_zone`` is NaN (no line drawn).
-
 The graph's JointState named vectors are decoded by ``cg_common.cdr_vector.PositionReader``, the
 nodes' own CDR reader with a fast path for a topic's repeated layout (~10x faster than a generic
 decoder, which matters at 10^6 messages per run); the tests check it against rosbags and
@@ -53,19 +47,11 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from cg_common.interfaces import EARLIER_FIELDS, FIELDS
-from cg_mrac.laws import LAWS
 from cg_recording.bag_reader import BagError, BagInfo, find_mcap, GraphSamples, iter_mcap
 from cg_sim.simulator import SimResult
 import numpy as np
 
-__all__ = ['BagError', 'BagRun', 'LEGACY_FIELDS', 'ParameterRecord', 'read_bag']
-
-#: Field names of older bags, same length and order as ``FIELDS`` (module docstring).
-LEGACY_FIELDS: dict[str, tuple[str, ...]] = {
-    '/mrac/output': ('u_ad', 'K_alpha', 'K_alphadot', 'K_r', 'e_alpha', 'e_alphadot', 'e_norm',
-                     'in_deadzone', 'projecting', 'gamma_z', 'gamma_r', 'epsilon', 'adapting'),
-}
-
+__all__ = ['BagError', 'BagRun', 'ParameterRecord', 'read_bag']
 
 class ParameterRecord(NamedTuple):
     """
@@ -139,8 +125,7 @@ def read_bag(path: str | Path) -> BagRun:
     by_frame: dict[str, dict[bytes, dict[int, np.ndarray]]] = {t: {} for t in FIELDS}
     history: list[ParameterRecord] = []
     undecodable = 0
-    samples = GraphSamples(FIELDS, {t: ((LEGACY_FIELDS[t],) if t in LEGACY_FIELDS else ())
-                                    + EARLIER_FIELDS.get(t, ()) for t in FIELDS})
+    samples = GraphSamples(FIELDS, {t: EARLIER_FIELDS.get(t, ()) for t in FIELDS})
     typestore = None
     try:
         for channel, log_ns, data in iter_mcap(mcap_path, info):
@@ -176,12 +161,7 @@ def read_bag(path: str | Path) -> BagRun:
     foreign = samples.foreign
     run_id = run_frame.decode('utf-8', 'replace')
     info.notices.extend(samples.notices(mcap_path.name))
-    layouts = samples.layouts
-    legacy = any(lay.matched == LEGACY_FIELDS[topic] for (topic, _), lay in layouts.items()
-                 if topic in LEGACY_FIELDS)
     result, mrac_ok = _assemble(vectors, info, mcap_path)
-    if legacy:
-        result.dead_zone = _legacy_dead_zone(result.dead_zone, params, info, mcap_path)
     enabled = params.get('plant', {}).get('mrac_enabled')
     in_run = bool(enabled) if enabled is not None else bool(
         vectors['/mrac/output'] or np.any(mrac_ok))
@@ -202,22 +182,6 @@ def _own_samples(by_frame: dict[str, dict[bytes, dict[int, np.ndarray]]],
             for samples in frames.values():
                 vectors[topic].update(samples)
     return vectors
-
-
-def _legacy_dead_zone(epsilon: np.ndarray, params: dict[str, dict[str, Any]], info: BagInfo,
-                      mcap_path: Path) -> np.ndarray:
-    """Return the dead zone of a bag with ``LEGACY_FIELDS`` (``epsilon``), adding a notice."""
-    law = params.get('mrac', {}).get('law')
-    old = (f'{mcap_path.name}: /mrac/output has the old fields gamma_z, gamma_r, epsilon '
-           "(the paper law's settings whatever the law)")
-    if law in LAWS and LAWS[law].normalised:
-        info.notices.append(f'{old}; the {law!r} law applied epsilon_n m, which the bag does '
-                            'not hold: no dead zone read')
-        return np.full_like(epsilon, np.nan)
-    which = (f'the {law!r} law' if law in LAWS else
-             'the law is not in the bag; right for the paper, alpha_only and integral laws')
-    info.notices.append(f'{old}; dead zone read from epsilon ({which})')
-    return epsilon
 
 
 def _seconds(stamps: np.ndarray) -> np.ndarray:

@@ -99,8 +99,6 @@ EARLIER_FIELDS: dict[str, tuple[tuple[str, ...], ...]] = {
 # dead_zone: the level the dead-zone test compares e_dz with: epsilon, or epsilon_n m + floor for
 # the normalised laws (m of that sample), so in_deadzone = (e_dz <= dead_zone) (up to the rounding
 # of the relative test). adapting: adaptation_enabled (0: gains frozen).
-# Bags recorded before had gamma_z, gamma_r, epsilon (the paper law's settings whatever the law)
-# in those three places: cg_analysis.bag_run reads them as above for the un-normalised laws.
 
 #: QoS of the graph's topics: (reliability, durability, depth), one entry per topic, chosen for
 #: what the topic carries. Every topic here is per-step data or periodic health, not latched
