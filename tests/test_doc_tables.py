@@ -1,5 +1,8 @@
 """
-The README's parameter and interface tables: generated from the declarations, true of the nodes.
+The README's parameter and interface tables and docs/node_graph.md's field table.
+
+The field tables are generated from the one interface schema (``cg_common.interfaces.FIELD_SPECS``)
+and read back here, row by row, against it.
 
 ``cg_bringup.doc_tables`` builds the tables from the settings dataclasses each node declares; the
 README must hold exactly that text. Independently of doc_tables, the real node processes (every
@@ -153,11 +156,64 @@ def test_interface_table_lists_every_topic_field_unit_and_qos() -> None:
     for topic, (type_name, _) in interfaces.TOPICS.items():
         row = next(line for line in table.splitlines() if line.startswith(f'| `{topic}` |'))
         assert f'`{type_name}`' in row
-        for field in interfaces.FIELDS.get(topic, ()):
-            assert field in doc_tables.FIELD_UNITS, f'no unit for field {field} of {topic}'
-            assert f'`{field}` [{doc_tables.FIELD_UNITS[field]}]' in row
+        for field in interfaces.FIELD_SPECS.get(topic, ()):
+            assert f'`{field.name}` [{field.unit}]' in row
         reliability, durability, depth = interfaces.QOS[topic]
         assert f'{reliability}, {durability.replace("_", " ")}, keep last {depth}' in row
+
+
+# --- the interface schema (cg_common.interfaces.FIELD_SPECS) against the docs ---------------
+
+NODE_GRAPH = ROOT / 'docs' / 'node_graph.md'
+
+
+def _section(text: str, name: str) -> str:
+    begin, end = doc_tables.MARKERS[name]
+    return text[text.index(begin) + len(begin):text.index(end)]
+
+
+def test_the_readme_interface_table_has_the_schemas_units() -> None:
+    """Read back from README.md, independently of the generator: each topic's [unit] list."""
+    section = _section(README.read_text(encoding='utf-8'), 'interfaces')
+    for topic, fields in interfaces.FIELD_SPECS.items():
+        row = next(line for line in section.splitlines() if line.startswith(f'| `{topic}` |'))
+        got = re.findall(r'`(\w+)` \[([^\]]*)\]', _cells(row)[2])
+        assert got == [(f.name, f.unit) for f in fields], topic
+
+
+def test_node_graph_holds_the_generated_field_table() -> None:
+    text = NODE_GRAPH.read_text(encoding='utf-8')
+    assert doc_tables.render_readme(text) == text, (
+        'docs/node_graph.md differs from the generated field table; run ./run.sh exec python '
+        '-m cg_bringup.doc_tables --write docs/node_graph.md')
+
+
+def test_node_graphs_field_rows_are_the_schemas_units_and_meanings() -> None:
+    """Read back from docs/node_graph.md: one row per field, its unit and meaning."""
+    rows = [_cells(line) for line in _section(NODE_GRAPH.read_text(encoding='utf-8'),
+                                              'fields').splitlines()
+            if line.startswith('| `')]
+    want = [(f'`{topic}`', f'`{f.name}`', f.unit, f.meaning)
+            for topic, fields in interfaces.FIELD_SPECS.items() for f in fields]
+    assert [tuple(r) for r in rows] == want
+
+
+def test_node_graphs_topic_table_lists_the_schemas_names_in_order() -> None:
+    for line in NODE_GRAPH.read_text(encoding='utf-8').splitlines():
+        topic = re.match(r'\| `(/[\w/]+)` \| sensor_msgs/JointState \|', line)
+        if topic and topic.group(1) in interfaces.FIELDS:
+            names = re.findall(r'`(\w+)`', _cells(line)[2])
+            assert tuple(names) == interfaces.FIELDS[topic.group(1)], line
+
+
+def test_a_changed_unit_makes_the_docs_stale(monkeypatch) -> None:
+    fields = list(interfaces.FIELD_SPECS['/mrac/output'])
+    i = [f.name for f in fields].index('K_alphadot')
+    fields[i] = interfaces.Field('K_alphadot', '1', fields[i].meaning)
+    monkeypatch.setitem(interfaces.FIELD_SPECS, '/mrac/output', tuple(fields))
+    assert any('`K_alphadot` [1]' in line for line in doc_tables.check_readme(README))
+    text = NODE_GRAPH.read_text(encoding='utf-8')
+    assert doc_tables.render_readme(text) != text
 
 
 # --- the running nodes ---------------------------------------------------------------------

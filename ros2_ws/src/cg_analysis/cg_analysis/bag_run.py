@@ -53,6 +53,7 @@ import numpy as np
 
 __all__ = ['BagError', 'BagRun', 'ParameterRecord', 'read_bag']
 
+
 class ParameterRecord(NamedTuple):
     """
     One parameter value in a bag's /parameter_events.

@@ -48,7 +48,7 @@ from cg_plant.node_settings import PlantNodeSettings
 from cg_plant.plant_settings import PlantSettings
 from cg_recording.recorder_settings import RecorderSettings
 
-__all__ = ['FIELD_UNITS', 'MARKERS', 'NODES', 'NodeDeclaration', 'ParameterRow', 'check_readme',
+__all__ = ['MARKERS', 'NODES', 'NodeDeclaration', 'ParameterRow', 'check_readme', 'field_table',
            'interface_table', 'main', 'node_declarations', 'node_parameters', 'parameter_tables',
            'render_readme', 'replace_section']
 
@@ -61,22 +61,12 @@ NODES: tuple[str, ...] = (interfaces.NODE_NAMES['plant'], interfaces.NODE_NAMES[
 PARAMETERS: dict[str, tuple[type, ...]] = {**NODE_PARAMETERS,
                                            RECORDER.name: (RecorderSettings, RtSettings)}
 
-#: Section name -> (begin marker, end marker) in README.md.
+#: Section name -> (begin marker, end marker): parameters and interfaces in README.md, fields
+#: in docs/node_graph.md.
 MARKERS: dict[str, tuple[str, str]] = {
     'parameters': ('<!-- BEGIN PARAMETERS -->', '<!-- END PARAMETERS -->'),
     'interfaces': ('<!-- BEGIN INTERFACES -->', '<!-- END INTERFACES -->'),
-}
-
-#: Units of the JointState fields of ``cg_common.interfaces.FIELDS``.
-FIELD_UNITS: dict[str, str] = {
-    'alpha': 'rad', 'q': 'rad/s', 'u': 'rad', 'u_bl': 'rad', 'u_ad': 'rad',
-    'alpha_true': 'rad', 'q_true': 'rad/s', 'cg_s': '0 fwd .. 1 aft', 'mrac_ok': '0/1',
-    'r': 'rad', 'y_ref': 'rad', 'integral': 'rad s', 'K_alpha': '1', 'K_alphadot': 's',
-    'K_r': '1', 'e_alpha': 'rad', 'e_alphadot': 'rad/s', 'e_norm': 'rad, rad/s',
-    'elevator': 'rad', 'e_dz': 'rad, rad/s', 'K_u': '1', 'a21_hat': '1/s^2', 'a22_hat': '1/s',
-    'b2_hat': '1/s^2', 'change': '0/1',
-    'in_deadzone': '0/1', 'projecting': '0/1', 'gain_z': '1/(rad^2 s); normalised: 1/s',
-    'gain_r': '1/(rad^2 s); normalised: 1/s', 'dead_zone': 'rad, rad/s', 'adapting': '0/1',
+    'fields': ('<!-- BEGIN FIELDS -->', '<!-- END FIELDS -->'),
 }
 
 _DIRECT_FIELDS = {
@@ -213,8 +203,8 @@ def interface_table() -> str:
              '|---|---|---|---|---|---|']
     sample_rate = _sample_rate_text()
     for topic, (type_name, purpose) in interfaces.TOPICS.items():
-        if topic in interfaces.FIELDS:
-            fields = ', '.join(f'`{f}` [{FIELD_UNITS[f]}]' for f in interfaces.FIELDS[topic])
+        if topic in interfaces.FIELD_SPECS:
+            fields = ', '.join(f'`{f.name}` [{f.unit}]' for f in interfaces.FIELD_SPECS[topic])
         else:
             fields = _DIRECT_FIELDS.get(type_name, '')
         rate = _diagnostics_rate_text() if type_name.startswith('diagnostic') else sample_rate
@@ -227,6 +217,19 @@ def interface_table() -> str:
     return '\n'.join(lines) + '\n'
 
 
+def field_table() -> str:
+    """Markdown: every field of every named-vector topic with its unit and meaning."""
+    lines = ['Fields of the named-vector topics (`cg_common.interfaces.FIELD_SPECS`), in '
+             '`name` order.', '', '| topic | field | unit | meaning |', '|---|---|---|---|']
+    for topic, fields in interfaces.FIELD_SPECS.items():
+        for f in fields:
+            lines.append(f'| `{topic}` | `{f.name}` | {_cell(f.unit)} | {_cell(f.meaning)} |')
+    return '\n'.join(lines) + '\n'
+
+
+_SECTIONS = {'parameters': parameter_tables, 'interfaces': interface_table, 'fields': field_table}
+
+
 def replace_section(text: str, section: str, body: str) -> str:
     """``text`` with the lines between the markers of ``section`` replaced by ``body``."""
     begin, end = MARKERS[section]
@@ -237,9 +240,14 @@ def replace_section(text: str, section: str, body: str) -> str:
 
 
 def render_readme(text: str) -> str:
-    """``text`` with both generated sections brought up to date."""
-    text = replace_section(text, 'parameters', parameter_tables())
-    return replace_section(text, 'interfaces', interface_table())
+    """``text`` with every generated section it marks brought up to date (README, node_graph)."""
+    present = [name for name, (begin, _) in MARKERS.items() if begin in text]
+    if not present:
+        begin, end = MARKERS['parameters']
+        raise ValueError(f'README has no {begin} ... {end} pair (in this order)')
+    for name in present:
+        text = replace_section(text, name, _SECTIONS[name]())
+    return text
 
 
 def check_readme(path: Path) -> list[str]:

@@ -26,8 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
-    'ADMITTED_TOPICS', 'EARLIER_FIELDS', 'FIELDS', 'GRAPH_LEASE_S', 'GRAPH_NODES', 'MATCHED_KEY',
-    'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS',
+    'ADMITTED_TOPICS', 'EARLIER_FIELDS', 'Field', 'FIELD_SPECS', 'FIELDS', 'GRAPH_LEASE_S',
+    'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS',
 ]
 
 
@@ -66,39 +66,89 @@ TOPICS: dict[str, tuple[str, str]] = {
     '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', 'health of every node'),
 }
 
-#: Topic -> the ``name`` entries of its JointState, in order.
-FIELDS: dict[str, tuple[str, ...]] = {
-    '/plant/state': ('alpha', 'q'),
-    '/plant/applied': ('u', 'u_bl', 'u_ad', 'alpha_true', 'q_true', 'cg_s', 'mrac_ok',
-                       'elevator'),
-    '/reference': ('r',),
-    '/baseline/output': ('u_bl', 'y_ref', 'integral'),
-    '/mrac/output': ('u_ad', 'K_alpha', 'K_alphadot', 'K_r', 'e_alpha', 'e_alphadot', 'e_norm',
-                     'in_deadzone', 'projecting', 'gain_z', 'gain_r', 'dead_zone', 'adapting',
-                     'e_dz', 'K_u', 'a21_hat', 'a22_hat', 'b2_hat', 'change'),
+
+@dataclass(frozen=True)
+class Field:
+    """One named value of a topic's JointState: its ``name`` entry, SI unit and meaning."""
+
+    name: str
+    unit: str
+    meaning: str
+
+
+_GAIN_UNIT = '1/(rad^2 s); normalised: 1/s'
+_ERROR_UNIT = 'rad, rad/s'
+
+#: The interface schema: topic -> the fields of its JointState, in ``name`` order, each with
+#: its unit and meaning. The README's interface table and docs/node_graph.md's field table are
+#: generated from it (``cg_bringup.doc_tables``). /mrac/output carries what the active law
+#: (``cg_mrac.laws.MracOutput``) applied at that sample, with the same meaning for every law; a
+#: law without a gain or estimate sends 0 in its place. The gains multiply z = [alpha,
+#: alpha_dot] (rad, rad/s), r (rad) and u_bl (rad) to give u_ad (rad): K_alpha, K_r and K_u are
+#: rad/rad = 1, K_alphadot is rad/(rad/s) = s.
+FIELD_SPECS: dict[str, tuple[Field, ...]] = {
+    '/plant/state': (
+        Field('alpha', 'rad', 'sensed angle of attack at t_k (y_k)'),
+        Field('q', 'rad/s', 'sensed pitch rate at t_k (y_k)'),
+    ),
+    '/plant/applied': (
+        Field('u', 'rad', 'elevator command applied over [t_k, t_k+dt]: after the elevator '
+              'limits, before the optional input delay and servo'),
+        Field('u_bl', 'rad', "the baseline's part of u"),
+        Field('u_ad', 'rad', "the MRAC's part of u (0 while mrac_ok is 0)"),
+        Field('alpha_true', 'rad', 'true angle of attack at t_k (x_k)'),
+        Field('q_true', 'rad/s', 'true pitch rate at t_k (x_k)'),
+        Field('cg_s', '0 fwd .. 1 aft', 'c.g. position over the sample'),
+        Field('mrac_ok', '0/1', 'u_ad came from the MRAC'),
+        Field('elevator', 'rad', 'what an elevator position sensor reads at t_{k+1}: the '
+              "servo's deflection when the servo is on, else u; the input-aware laws take it "
+              'as u_{k-1}'),
+    ),
+    '/reference': (
+        Field('r', 'rad', 'alpha command r_k'),
+    ),
+    '/baseline/output': (
+        Field('u_bl', 'rad', 'baseline LQ command u_bl_k'),
+        Field('y_ref', 'rad', 'nominal alpha y_ref_k the integral action tracks'),
+        Field('integral', 'rad s', 'integral of the alpha error y - y_ref'),
+    ),
+    '/mrac/output': (
+        Field('u_ad', 'rad', 'adaptive augmentation u_ad_k'),
+        Field('K_alpha', '1', 'adaptive gain on alpha (K_z[0])'),
+        Field('K_alphadot', 's', 'adaptive gain on alpha_dot (K_z[1])'),
+        Field('K_r', '1', 'adaptive gain on r'),
+        Field('e_alpha', 'rad', 'model-following error e = z - z_m, alpha part'),
+        Field('e_alphadot', 'rad/s', 'model-following error, alpha_dot part'),
+        Field('e_norm', _ERROR_UNIT, '|e|'),
+        Field('in_deadzone', '0/1', 'e_dz <= dead_zone: no adaptation at this sample'),
+        Field('projecting', '0/1', 'a projection bound acted'),
+        Field('gain_z', _GAIN_UNIT, 'adaptation gain of the K_z update: gamma_z, or gamma_n '
+              'for the normalised laws (the rate then divided by m^2)'),
+        Field('gain_r', _GAIN_UNIT, 'adaptation gain of the K_r update: gamma_r, or gamma_n; '
+              '0 for the laws without K_r (alpha_only, integral and their normalised forms)'),
+        Field('dead_zone', _ERROR_UNIT, 'the level the dead-zone test compares e_dz with: '
+              'epsilon, or epsilon_n m + floor for the normalised laws (m of that sample)'),
+        Field('adapting', '0/1', 'adaptation_enabled (0: gains frozen)'),
+        Field('e_dz', _ERROR_UNIT, 'the error norm the dead-zone test takes: |e|, or '
+              'sqrt(e-bar^T P-bar e-bar) with error_model integral, of the low-passed error '
+              'when adapt_filter_tau_s > 0'),
+        Field('K_u', '1', "the composite law's gain on u_bl"),
+        Field('a21_hat', '1/s^2', "the composite law's estimate of a21 (moment row, delta "
+              'form)'),
+        Field('a22_hat', '1/s', "the composite law's estimate of a22 (moment row, delta form)"),
+        Field('b2_hat', '1/s^2', "the composite law's estimate of b2 (moment row, delta form)"),
+        Field('change', '0/1', 'the composite law is relearning after a change'),
+    ),
 }
+#: Topic -> the ``name`` entries of its JointState, in order (the names of ``FIELD_SPECS``).
+FIELDS: dict[str, tuple[str, ...]] = {
+    topic: tuple(f.name for f in fields) for topic, fields in FIELD_SPECS.items()}
 #: The field lists before fields were appended (bags recorded then are read, the newer fields
 #: taken as 0): /plant/applied without ``elevator``, /mrac/output without ``e_dz`` .. ``change``.
 EARLIER_FIELDS: dict[str, tuple[tuple[str, ...], ...]] = {
     '/plant/applied': (FIELDS['/plant/applied'][:7],),
     '/mrac/output': (FIELDS['/mrac/output'][:13],),
 }
-# Units of the fields above (README table): alpha_true, q_true, alpha, q: rad, rad/s; r, u, u_bl,
-# u_ad, y_ref, elevator: rad; integral: rad s; K_alpha, K_r, K_u: 1, K_alphadot: s (gains on
-# [alpha, alpha_dot], r and u_bl); e_alpha: rad, e_alphadot: rad/s; cg_s: 0 forward .. 1 aft;
-# in_deadzone, projecting, adapting, mrac_ok, change: 0/1 flags; a21_hat, b2_hat: 1/s^2,
-# a22_hat: 1/s (the composite law's estimate of the moment row; 0 for the other laws).
-# elevator: what an elevator position sensor reads at the end of the sample (the servo's
-# deflection, else the command u); the input-aware laws take it as u_{k-1}. e_dz: the error norm
-# the dead-zone test compares with dead_zone (|e|, or sqrt(e-bar^T P-bar e-bar) with
-# error_model integral, of the low-passed error when adapt_filter_tau_s > 0).
-# /mrac/output carries what the active law (cg_mrac.laws, MracOutput) applied at that sample, with
-# the same meaning for every law: gain_z, gain_r: the adaptation gains of the K_z and K_r updates
-# (gamma_z, gamma_r [1/(rad^2 s)]; for the normalised laws gamma_n [1/s], the rate then divided
-# by m^2; gain_r = 0 for the laws without K_r: alpha_only, integral and their normalised forms).
-# dead_zone: the level the dead-zone test compares e_dz with: epsilon, or epsilon_n m + floor for
-# the normalised laws (m of that sample), so in_deadzone = (e_dz <= dead_zone) (up to the rounding
-# of the relative test). adapting: adaptation_enabled (0: gains frozen).
 
 #: QoS of the graph's topics: (reliability, durability, depth), one entry per topic, chosen for
 #: what the topic carries. Every topic here is per-step data or periodic health, not latched
