@@ -1,16 +1,22 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """BagWriter bags read back by independent readers (rosbags, mcap_ros2) and by bag_reader."""
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
-
-from mcap.reader import make_reader
-from mcap_ros2.reader import read_ros2_messages
-import numpy as np
-import pytest
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
-import yaml
+import shutil
 
 from cg_analysis.bag_run import read_bag
 from cg_common.cdr_vector import decode_joint_state
@@ -18,6 +24,13 @@ from cg_common.interfaces import FIELDS
 from cg_recording.bag_reader import BagError
 from cg_recording.bag_writer import BagWriter, BagWriterError, OfferedQos
 from cg_recording.msg_definition import message_definition
+from mcap.reader import make_reader
+from mcap_ros2.reader import read_ros2_messages
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+import yaml
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 JS = 'sensor_msgs/msg/JointState'
@@ -39,7 +52,7 @@ def value(topic: str, k: int, i: int) -> float:
 
 
 def write_graph_bag(bag_dir: Path, n: int = N, **options) -> None:
-    """A synthetic bag with every graph topic (n samples, 1 ms apart), plus /clock."""
+    """Write a synthetic bag with every graph topic (n samples, 1 ms apart), plus /clock."""
     qos = [OfferedQos(depth=1000, durability='transient_local')]
     with BagWriter(bag_dir, **options) as w:
         for topic in FIELDS:

@@ -1,3 +1,17 @@
+# Copyright 2026 cg-mrac developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The one QoS text -> rclpy policy helper (``cg_common.ros_qos``)."""
 from __future__ import annotations
 
@@ -22,7 +36,7 @@ def test_short_keys_are_rclpys(kind, name, member) -> None:
 
 @pytest.mark.parametrize('name', ['relable', 'unknown', '', 1, None])
 def test_a_bad_name_says_what_is_accepted(name) -> None:
-    with pytest.raises(QosError, match=r"ReliabilityPolicy: unknown name .*; expected one of "
+    with pytest.raises(QosError, match=r'ReliabilityPolicy: unknown name .*; expected one of '
                        r"\['system_default', 'reliable', 'best_effort', 'best_available'\]"):
         policy(ReliabilityPolicy, name)
     assert issubclass(QosError, ParameterError)
@@ -48,8 +62,12 @@ def test_the_graph_profiles_follow_interfaces_qos() -> None:
 
 
 def test_only_the_graph_publishers_offer_what_the_graph_subscriptions_request() -> None:
-    """The liveliness lease (interfaces.GRAPH_LEASE_S): per-step topics only, not /reference
-    of an external reference, not ROS's default QoS (ros2 topic pub)."""
+    """
+    Check who offers the liveliness lease the graph's subscriptions request.
+
+    The lease (interfaces.GRAPH_LEASE_S): per-step topics only, not /reference of an external
+    reference, not ROS's default QoS (ros2 topic pub).
+    """
     from cg_common.interfaces import ADMITTED_TOPICS, GRAPH_LEASE_S
     from cg_common.ros_node import admitted
 
