@@ -1,4 +1,5 @@
-"""Measure a proposed patch: the same benchmark on two source trees, interleaved, in one run.
+"""
+Measure a proposed patch: the same benchmark on two source trees, interleaved, in one run.
 
 Each tree is a copy of ``ros2_ws/src`` (e.g. ``cp -r ros2_ws/src /tmp/a; cp -r ros2_ws/src
 /tmp/b``, then change /tmp/b); a run puts the tree's package

@@ -1,4 +1,5 @@
-"""Analysis: seconds to load and analyse a bag of 1 million messages vs rosbags merely reading it.
+"""
+Analysis: seconds to load and analyse a bag of 1 million messages vs rosbags merely reading it.
 
 The bag is made once (cached under the temp dir) with the project's own writer
 (``cg_recording.bag_writer.BagWriter``, rosbag2-compatible MCAP, zstd chunks): the in-process
@@ -18,16 +19,15 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
+from benchlib import print_table, Row
 import numpy as np
-
-from benchlib import Row, print_table
 
 __all__ = ['make_bag', 'rows', 'time_analyse', 'time_rosbags_read']
 

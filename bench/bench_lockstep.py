@@ -1,4 +1,5 @@
-"""Lock-step closed loop through the real node graph: steps/s and the multiple of real time.
+"""
+Lock-step closed loop through the real node graph: steps/s and the multiple of real time.
 
 Plant, baseline, MRAC, reference (and the recorder) run as separate processes, dt = 1 ms; the
 plant advances as soon as u_bl and u_ad of step k are in. The figure is the plant's own
@@ -15,13 +16,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from pathlib import Path
 import sys
 import tempfile
-from pathlib import Path
 from typing import Optional
 
-from benchlib import Row, print_table
-from graphrun import CpuSampler, cleanup, run_graph_bench
+from benchlib import print_table, Row
+from graphrun import cleanup, CpuSampler, run_graph_bench
 import ref_simulator
 
 __all__ = ['PER_STEP_TOPICS', 'bag_counts', 'rows']

@@ -1,4 +1,5 @@
-"""Memory: RSS of every node over a long real-time run (default 10 min at 1 kHz, recorder on).
+"""
+Memory: RSS of every node over a long real-time run (default 10 min at 1 kHz, recorder on).
 
 Samples /proc/<pid>/status (VmRSS, VmHWM) of each node process every few seconds. "Start" is the
 first sample after a warm-up (imports done, the run going), "end" the last sample before the
@@ -11,12 +12,12 @@ Run alone::
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import shutil
 import tempfile
 import time
-from pathlib import Path
 
-from benchlib import Row, print_table, rss_kb
+from benchlib import print_table, Row, rss_kb
 from graphrun import cleanup, run_graph_bench
 
 __all__ = ['rows', 'sample_run']

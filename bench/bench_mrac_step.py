@@ -1,4 +1,5 @@
-"""The MRAC node's per-sample law cost, this tree against another build, side by side.
+"""
+The MRAC node's per-sample law cost, this tree against another build, side by side.
 
 Times ``make_law(law).step`` as the MRAC node calls it (one sample of a square-wave run at aft
 c.g. with sensor noise, the law's own tuning), in microseconds per sample, for each law the
@@ -19,7 +20,7 @@ import statistics
 import subprocess
 import sys
 
-_PROBE = r'''
+_PROBE = r"""
 import json, sys, time
 import numpy as np
 from cg_mrac.laws import LAWS, make_law
@@ -40,7 +41,7 @@ for name in sorted(LAWS):
         best = min(best, (time.perf_counter() - t0) / n * 1e6)
     out[name] = best
 print(json.dumps(out))
-'''
+"""
 
 
 def _measure(env: dict[str, str] | None, samples: int) -> dict[str, float]:
@@ -50,7 +51,7 @@ def _measure(env: dict[str, str] | None, samples: int) -> dict[str, float]:
 
 
 def _ref_env(ws: Path) -> dict[str, str]:
-    """The environment with ``ws``'s install space in front (its setup.bash, sourced)."""
+    """Return the environment with ``ws``'s install space in front (its setup.bash, sourced)."""
     setup = ws / 'install' / 'setup.bash'
     if not setup.is_file():
         raise SystemExit(f'bench_mrac_step: {setup} not found (build that workspace first)')

@@ -1,4 +1,5 @@
-"""Real-time mode at 500 Hz and 1 kHz (and 200 Hz): latency state -> both controls, missed steps.
+"""
+Real-time mode at 500 Hz and 1 kHz (and 200 Hz): latency state -> both controls, missed steps.
 
 The plant steps in a thread of its own on absolute deadlines (zero-order hold of the latest
 inputs) and measures, per step, the time from its /plant/state publication to the receipt of

@@ -1,4 +1,5 @@
-"""Recorder: the highest message rate it records with zero loss, and the bytes/s it writes.
+"""
+Recorder: the highest message rate it records with zero loss, and the bytes/s it writes.
 
 A publisher process sends sensor_msgs/JointState (the 6 fields of /plant/applied, reliable,
 keep-last 1000) on /bench/rec at a set rate for a few seconds; the subscriber is either the
@@ -21,14 +22,14 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import shutil
 import signal
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-from benchlib import Row, print_table, ros_env, spawn, stop, wait_json
+from benchlib import print_table, ros_env, Row, spawn, stop, wait_json
 
 __all__ = ['KINDS', 'one_rate', 'rows', 'sweep', 'take_rows']
 

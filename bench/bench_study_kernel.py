@@ -1,4 +1,5 @@
-"""Throughput of the batched study kernel against one-at-a-time simulation, in one run.
+"""
+Throughput of the batched study kernel against one-at-a-time simulation, in one run.
 
 Prints scenario-steps per second of ``cg_analysis.study_kernel.run_batch`` (B scenarios per numpy
 step) and of ``cg_sim.simulator.simulate`` (one scenario, the nodes' step functions), both
@@ -16,11 +17,10 @@ import time
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 
-import numpy as np  # noqa: E402
-
 from cg_analysis.study_kernel import run_batch  # noqa: E402
 from cg_sim.scenario import get_scenario  # noqa: E402
 from cg_sim.simulator import simulate  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def _timed(fn):

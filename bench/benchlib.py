@@ -1,4 +1,5 @@
-"""Shared helpers of the bench suite: an isolated ROS environment, child processes, RSS, the table.
+"""
+Shared helpers of the bench suite: an isolated ROS environment, child processes, RSS, the table.
 
 Every benchmark returns a list of :class:`Row`; ``run_all.py`` prints them as one table. Each row
 holds a figure, the reference figure measured in the same run, their ratio, the target and
@@ -6,6 +7,7 @@ whether it was met. Nothing here imports rclpy, so the orchestrating process sta
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import json
 import math
 import os
@@ -14,7 +16,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
 from typing import Iterable, Optional, Sequence
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -28,7 +29,8 @@ REPO_ROOT = os.path.dirname(BENCH_DIR)
 
 
 def ros_env() -> dict[str, str]:
-    """Environment for child nodes: own domain, localhost discovery, temp ROS_HOME.
+    """
+    Environment for child nodes: own domain, localhost discovery, temp ROS_HOME.
 
     Also sets them in ``os.environ`` so in-process rclpy use (``run_graph``) shares them.
     """
@@ -48,7 +50,8 @@ def ros_env() -> dict[str, str]:
 
 @dataclass
 class Row:
-    """One line of the bench table.
+    """
+    One line of the bench table.
 
     Attributes
     ----------
@@ -59,6 +62,7 @@ class Row:
     target : the target as text ('' when none).
     passed : True / False against the target, None when there is no target.
     note : short free text (which executor, how many lost, ...).
+
     """
 
     figure: str
@@ -117,7 +121,7 @@ def print_table(rows: Sequence[Row], file=None) -> str:
 
 
 def percentile(values: Sequence[float], q: float) -> float:
-    """Return the q-th percentile (0..100) by linear interpolation; nan when empty."""
+    """Interpolate the q-th percentile linearly (q in 0..100); nan when empty."""
     if not values:
         return math.nan
     xs = sorted(values)
@@ -151,7 +155,8 @@ def spawn(args: Sequence[str], env: Optional[dict] = None, *, stdout=subprocess.
 
 def stop(procs: Iterable[subprocess.Popen], sig: int = signal.SIGINT,
          timeout_s: float = 5.0) -> dict[int, float]:
-    """Send ``sig`` to each process, wait up to ``timeout_s``, SIGKILL the rest.
+    """
+    Send ``sig`` to each process, wait up to ``timeout_s``, SIGKILL the rest.
 
     Returns pid -> seconds it took to exit (inf when it had to be killed).
     """

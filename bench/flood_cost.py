@@ -1,4 +1,5 @@
-"""What one received sample costs a node before any Python code runs: a flood into a bare reader.
+"""
+What one received sample costs a node before any Python code runs: a flood into a bare reader.
 
 A reader process (rclpy, EventsExecutor, raw subscription of /reference with an empty callback,
 depth 1000, as a controller's) and ``cg_testing.hostile flood`` (a plain publisher, as fast as one
@@ -18,7 +19,7 @@ import time
 
 from benchlib import ros_env
 
-READER = r'''
+READER = r"""
 import json, sys, time
 import rclpy
 from rclpy.experimental import EventsExecutor
@@ -41,7 +42,7 @@ while time.monotonic() - t0 < seconds:
 cpu = time.process_time() - c0
 print(json.dumps({'samples': n[0], 'cpu_s': round(cpu, 2),
                   'us_per_sample': round(cpu / n[0] * 1e6, 1) if n[0] else None}), flush=True)
-'''
+"""
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,4 +1,5 @@
-"""How long a SIGKILLed node stays in another participant's view of the graph (its DDS lease).
+"""
+How long a SIGKILLed node stays in another participant's view of the graph (its DDS lease).
 
     ./run.sh exec python bench/ghost_lease.py [--rounds N]
 
@@ -19,7 +20,7 @@ import sys
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'config' / 'fastdds_graph.xml'
 VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
-CHILD = ("import time, rclpy\nfrom rclpy.node import Node\nrclpy.init()\n"
+CHILD = ('import time, rclpy\nfrom rclpy.node import Node\nrclpy.init()\n'
          "node = Node('ghost_probe_node')\ntime.sleep(600)\n")
 WATCHER = """
 import sys, time, rclpy

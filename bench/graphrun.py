@@ -1,4 +1,5 @@
-"""Run the real node graph through the ``supervisor`` and read back what the plant reported.
+"""
+Run the real node graph through the ``supervisor`` and read back what the plant reported.
 
 The plant logs one line ``summary: step=..., steps_per_s=..., latency_p99_us=...`` at shutdown
 (``cg_plant.plant_node``); the supervisor writes it to ``<log_dir>/plant.log``. While the graph
@@ -7,7 +8,9 @@ caller can sample each node's RSS.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import os
+from pathlib import Path
 import re
 import shutil
 import signal
@@ -16,8 +19,6 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 from benchlib import ros_env
@@ -39,7 +40,8 @@ def process_cpu_s(pid: int) -> float:
 
 
 class CpuSampler:
-    """``on_running`` callback: CPU seconds of every node over the steady part of a run.
+    """
+    ``on_running`` callback: CPU seconds of every node over the steady part of a run.
 
     ``cores()`` is the CPU the nodes used together per wall second between the first sample
     taken ``warmup_s`` after all ``expect`` nodes started and the last sample; divided by the
@@ -122,15 +124,22 @@ def run_graph_bench(*, scenario: str = 'fig3_aft', mode: str = 'lockstep', durat
                     timeout_s: float = 600.0, log_dir: Optional[Path] = None,
                     on_running: Optional[Callable[[dict[str, int]], None]] = None,
                     poll_s: float = 1.0, extra_env: Optional[dict] = None) -> GraphRun:
-    """Run one scenario through ``python -m cg_bringup.supervisor`` and wait for it.
+    """
+    Run one scenario through ``python -m cg_bringup.supervisor`` and wait for it.
 
-    Parameters
-    ----------
-    scenario, mode, duration_s, sets, record : as the supervisor's command line.
+    Keywords, each as in the supervisor's command line where it has the option:
+
+    scenario : ``--scenario`` of the supervisor's command line.
+    mode : ``--mode``.
+    duration_s : ``--duration-s``.
+    sets : one ``--set`` each.
+    record : ``--record`` (a bag there is removed first); None: no recording.
     timeout_s : wall-time limit (s), passed on as ``--timeout-s``.
     log_dir : node logs; default a fresh temp directory.
     on_running : called every ``poll_s`` seconds with node name -> pid while the graph runs.
+    poll_s : see ``on_running``.
     extra_env : environment additions (e.g. ``CG_MRAC_EXECUTOR``).
+
     """
     log_dir = Path(log_dir or tempfile.mkdtemp(prefix='cg_bench_graph_'))
     env = ros_env()

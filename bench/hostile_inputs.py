@@ -1,4 +1,5 @@
-"""Hostile inputs: one 20 MB message and a flood from a neighbour, side by side with a clean run.
+"""
+Hostile inputs: one 20 MB message and a flood from a neighbour, side by side with a clean run.
 
 Each round runs the cases one after the other, on the same machine within minutes, all as
 ``supervisor --mode realtime --set plant.dt_s=0.01 --duration-s D`` (issue 21):
@@ -36,7 +37,7 @@ import sys
 import tempfile
 import time
 
-from benchlib import Row, print_table, ros_env, rss_kb
+from benchlib import print_table, ros_env, Row, rss_kb
 from graphrun import run_graph_bench
 
 __all__ = ['CASES', 'main', 'run_case']
@@ -145,7 +146,7 @@ def rows(results: list[dict]) -> list[Row]:
             base = max(clean.get('rss_growth_mib', {}).values(), default=float('nan'))
             note = (f"exit {r['code']}, p99 {r['p99_ms']} ms (clean {clean.get('p99_ms')}), "
                     f"max {r['max_ms']} ms, mrac_losses {r['mrac_losses']}, RSS growth worst "
-                    f"node {worst:+.1f} MiB (clean {base:+.1f})")
+                    f'node {worst:+.1f} MiB (clean {base:+.1f})')
             if r.get('neighbour', {}).get('rate_hz') and case.startswith(('flood', 'busy')):
                 note += f", neighbour {r['neighbour']['rate_hz']:,.0f} msg/s"
             if 'max_abs_alpha' in r:

@@ -1,4 +1,5 @@
-"""What fixed augmentation gains can do at aft c.g.: the numbers behind docs/adaptive-laws.md.
+"""
+What fixed augmentation gains can do at aft c.g.: the numbers behind docs/adaptive-laws.md.
 
 Flies the aft aircraft with the baseline and a frozen u_ad (no adaptation), square wave
 +/-0.05 rad, period 20 s, 200 s at dt 1 ms, and prints the error reduction (baseline-only RMS of
@@ -28,7 +29,7 @@ DT, T, AMP, PERIOD = 0.001, 200.0, 0.05, 20.0
 
 
 def fly(s: float, gains: np.ndarray, structure: str) -> np.ndarray:
-    """alpha (n, B) of B frozen-gain loops at c.g. s (rows of ``gains``)."""
+    """Fly alpha (n, B) of B frozen-gain loops at c.g. s (rows of ``gains``)."""
     bl = design_baseline()
     K0, K1, F = float(bl.K[0, 0]), float(bl.K[0, 1]), float(bl.F)
     Ad, Bd = zoh(*pitch_model(s), DT)
@@ -71,7 +72,7 @@ def main() -> int:
     a, b = delta_model(DT, 1.0)
     placed = np.array(placement(DT).gains(a[1, 0], a[1, 1], b[1]))
     rows = [('u_ad = th . [alpha, q, u_bl], moment row matched', matched),
-            ('u_ad = th . [alpha, q, u_bl], poles placed (the composite law\'s target)', placed)]
+            ("u_ad = th . [alpha, q, u_bl], poles placed (the composite law's target)", placed)]
     best = scipy.optimize.minimize(lambda g: 1.0 / reduction(g, 'x_ubl')[0], placed,
                                    method='Nelder-Mead', options={'xatol': 1e-5, 'fatol': 1e-6})
     rows.append(('u_ad = th . [alpha, q, u_bl], least RMS (Nelder-Mead)', best.x))
@@ -84,7 +85,7 @@ def main() -> int:
     print('|---|---|---:|')
     for label, g in rows:
         print(f'| {label} | {np.round(g, 4).tolist()} | {reduction(g, "x_ubl")[0]:.1f} x |')
-    print(f'| u_ad = -K_z z + K_r r (the paper\'s), least RMS | [K_z, K_r] = '
+    print(f"| u_ad = -K_z z + K_r r (the paper's), least RMS | [K_z, K_r] = "
           f'{np.round(paper.x, 4).tolist()} | {reduction(paper.x, "z_r")[0]:.1f} x |')
     return 0
 

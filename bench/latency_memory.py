@@ -1,4 +1,5 @@
-"""Memory the plant's real-time latency record takes over a long run (a unit-level bench).
+"""
+Memory the plant's real-time latency record takes over a long run (a unit-level bench).
 
 Feeds ``cg_plant.latency.LatencyStats`` the calls a 1 kHz real-time run makes (one
 ``published`` and two ``answered`` per step) for ``--minutes`` and prints the memory it holds

@@ -1,4 +1,5 @@
-"""The demo on a loaded machine: is every sample recorded, with and without the writers' heartbeat?
+"""
+Whether a loaded machine's demo records every sample, with and without the writers' heartbeat.
 
     ./run.sh exec python bench/loaded_demo.py [--rounds N] [--busy K]
 

@@ -1,4 +1,5 @@
-"""Profile every node of a lock-step graph run with py-spy and print the top functions.
+"""
+Profile every node of a lock-step graph run with py-spy and print the top functions.
 
 Starts the graph (``graphrun.run_graph_bench``), waits past start-up, then samples each node
 process for ``--seconds`` with ``py-spy record --format raw`` and prints, per node, the functions
@@ -11,12 +12,12 @@ from __future__ import annotations
 import argparse
 import collections
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 from graphrun import run_graph_bench
 

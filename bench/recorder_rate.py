@@ -1,4 +1,5 @@
-"""Recorder throughput: the highest publish rate it records without losing a message.
+"""
+Recorder throughput: the highest publish rate it records without losing a message.
 
 A synthetic publisher process (`cg_testing.recording`) sends N samples at RATE samples/s on
 the six per-step topics of the graph (/clock + five JointState topics: 6 messages per sample, the
@@ -15,18 +16,16 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import re
 import signal
 import sys
 import tempfile
 import time
-from pathlib import Path
-
-
-from cg_testing import recording as rf  # noqa: E402
 
 from cg_analysis.bag_run import read_bag  # noqa: E402
 from cg_common.interfaces import FIELDS  # noqa: E402
+from cg_testing import recording as rf  # noqa: E402
 
 
 def measure(rate_hz: float, seconds: float, workdir: Path) -> dict:

@@ -1,4 +1,5 @@
-"""Reference: plain rclpy lock-step ping-pong, plant -> two controllers -> plant, 3 processes.
+"""
+Reference: plain rclpy lock-step ping-pong, plant -> two controllers -> plant, 3 processes.
 
 The plant publishes sensor_msgs/JointState on /pp/state (reliable, keep-last 10); each of two
 controller processes answers on /pp/u1 or /pp/u2 with the same stamp; when both answers for step
@@ -25,7 +26,7 @@ import signal
 import sys
 import time
 
-from benchlib import Row, percentile, ros_env, spawn, stop, wait_json
+from benchlib import percentile, ros_env, Row, spawn, stop, wait_json
 from graphrun import process_cpu_s
 
 __all__ = ['measure', 'rows', 'shutdown_check']
@@ -203,7 +204,8 @@ def _plant(steps: int, warmup: int, kind: str) -> None:
 def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
             timeout_s: float = 120.0, qos: str = 'depth10', messages: str = 'objects',
             profile: str = 'default') -> dict:
-    """Run the 3-process ping-pong and return rate (round trips/s) and latency (us).
+    """
+    Run the 3-process ping-pong and return rate (round trips/s) and latency (us).
 
     ``profile`` 'graph': the processes get the graph's Fast DDS profile, as the supervisor gives
     its nodes (config/fastdds_graph.xml: 4 s lease, 50 ms writer heartbeat); 'default': Fast
@@ -249,7 +251,8 @@ def measure(steps: int = 5000, executor: str = 'single', warmup: int = 300,
 
 def shutdown_check(executor: str, sig: int, busy: bool = False,
                    timeout_s: float = 5.0) -> float:
-    """Seconds a spinning controller process takes to exit on ``sig`` (inf: needed SIGKILL).
+    """
+    Seconds a spinning controller process takes to exit on ``sig`` (inf: needed SIGKILL).
 
     ``busy`` False: the process spins idle; True: it is stopped right after a ping-pong run.
     """

@@ -1,4 +1,5 @@
-"""Reference: the in-process simulator (``cg_sim.simulator.simulate``), steps per second.
+"""
+Reference: the in-process simulator (``cg_sim.simulator.simulate``), steps per second.
 
 The same step functions the nodes call, in one loop with no messages: the ceiling of any graph
 that runs them. Run alone::

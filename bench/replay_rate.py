@@ -1,4 +1,5 @@
-"""Replay at full speed: flow-control cost and loss, and lock-step into a fresh MRAC node.
+"""
+Replay at full speed: flow-control cost and loss, and lock-step into a fresh MRAC node.
 
 (By the replay's author.) Records one lock-step graph run (fig3_aft at 10 ms, ``--duration-s``
 long, every graph topic), then
@@ -17,18 +18,17 @@ Run::
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
-
 
 from benchlib import ros_env  # noqa: E402
-import numpy as np  # noqa: E402
-from cg_testing.recording import graph_scenario, ros_executable, stop  # noqa: E402
 from cg_testing.probe import start_probe, stop_probe  # noqa: E402
+from cg_testing.recording import graph_scenario, ros_executable, stop  # noqa: E402
+import numpy as np  # noqa: E402
 
 TOPICS = ['/plant/state', '/reference', '/plant/applied', '/baseline/output', '/mrac/output']
 

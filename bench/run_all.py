@@ -1,4 +1,5 @@
-"""Run every benchmark and print ONE table: figure, value, same-run reference, ratio, target, pass.
+"""
+Run every benchmark and print ONE table: figure, value, same-run reference, ratio, target, pass.
 
 On demand only (never from the test suite)::
 
@@ -29,7 +30,7 @@ import bench_lockstep  # noqa: E402
 import bench_memory  # noqa: E402
 import bench_realtime  # noqa: E402
 import bench_recorder  # noqa: E402
-from benchlib import Row, print_table  # noqa: E402
+from benchlib import print_table, Row  # noqa: E402
 import ref_pingpong  # noqa: E402
 import study_rows  # noqa: E402
 

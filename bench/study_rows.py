@@ -1,4 +1,5 @@
-"""Study kernel rows for the bench table: runs ``bench_study_kernel.py`` (issue 6) and parses it.
+"""
+Study kernel rows for the bench table: runs ``bench_study_kernel.py`` (issue 6) and parses it.
 
 That script prints, in one run, the batched kernel's and ``simulate``'s scenario-steps per
 second, per wall second and per CPU second of its process; the table takes the CPU-second
@@ -16,7 +17,7 @@ import re
 import subprocess
 import sys
 
-from benchlib import BENCH_DIR, Row, print_table, ros_env
+from benchlib import BENCH_DIR, print_table, ros_env, Row
 
 __all__ = ['parse', 'rows']
 

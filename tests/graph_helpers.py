@@ -1,4 +1,5 @@
-"""Helpers of the node-graph tests: start real node processes, watch the graph from the test.
+"""
+Helpers of the node-graph tests: start real node processes, watch the graph from the test.
 
 ``NodeProcesses`` starts the nodes of ``cg_bringup.graph`` (one OS process each) with one
 parameter file and always kills what is left; ``Probe`` is an rclpy node in the test process
@@ -201,7 +202,7 @@ class Supervised:
                                      start_new_session=True)
 
     def text(self) -> str:
-        """What the supervisor printed so far."""
+        """Return what the supervisor printed so far."""
         return self.err_path.read_text(encoding='utf-8', errors='replace')
 
     def pids(self) -> dict[str, int]:
@@ -266,7 +267,8 @@ def _qos(depth: int = 100000) -> QoSProfile:
 
 
 class Probe:
-    """An rclpy node in the test process recording topics by stamp (spins in a thread).
+    """
+    An rclpy node in the test process recording topics by stamp (spins in a thread).
 
     ``samples[topic]`` is a list of (t_ns, values tuple) in arrival order; ``statuses`` a list of
     (wall time, DiagnosticStatus). Name it in the plant's ``wait_for`` so that step 0 waits for it.
@@ -322,7 +324,8 @@ class Probe:
             self.statuses.extend((time.monotonic(), s) for s in msg.status)
 
     def wait_matched(self, topics: tuple[str, ...], timeout_s: float = 120.0) -> None:
-        """Wait until each of ``topics`` has a matched publisher.
+        """
+        Wait until each of ``topics`` has a matched publisher.
 
         Start the plant after this, so that no early sample of a running node is missed.
         """
@@ -368,7 +371,8 @@ class Probe:
         return self.call(SetParameters, f'/{node}/set_parameters', request, timeout_s).results
 
     def call(self, srv_type: type, name: str, request: Any, timeout_s: float = 60.0) -> Any:
-        """Call service ``name`` and return its response.
+        """
+        Call service ``name`` and return its response.
 
         A fresh client can see the service before the server has matched the client's response
         reader (the response is then dropped), so the request is re-sent every few seconds; the
@@ -406,7 +410,8 @@ class Probe:
 def simulate_alpha(scenario: Scenario,
                    mrac_changes: Mapping[int, Mapping[str, Any]] | None = None,
                    k_i_changes: Mapping[int, float] | None = None) -> np.ndarray:
-    """Return the true alpha_k of ``scenario`` as ``cg_sim.simulator.simulate`` does.
+    """
+    Return the true alpha_k of ``scenario`` as ``cg_sim.simulator.simulate`` does.
 
     ``law.update_settings(**mrac_changes[k])`` is applied just before step k (a live retune),
     and ``set_k_i(k_i_changes[k])`` on the baseline (what the baseline node does on a live k_i).

@@ -65,7 +65,7 @@ def _environment() -> tuple[tuple[str, str], ...]:
 
 
 def tools_env(**extra: str) -> dict[str, str]:
-    """The environment with the real tools sourced (skips / fails the test, see the module)."""
+    """Return the environment with the real tools sourced (else skip / fail, see the module)."""
     src = tools_source()
     if src is None:
         pytest.skip(_skip_reason())
@@ -114,8 +114,10 @@ def session_pids(sid: int) -> list[int]:
 
 class Terminal:
     """
-    One command run as in a terminal of its own: its own session (Ctrl-C goes to its process
-    group), output in ``log``; closing it sends Ctrl-C, then kills what is left of the group.
+    One command run as in a terminal of its own.
+
+    Its own session (Ctrl-C goes to its process group), output in ``log``; closing it sends
+    Ctrl-C, then kills what is left of the group.
     """
 
     def __init__(self, log: Path, argv: Iterable[str], env: dict[str, str] | None = None,
@@ -143,7 +145,7 @@ class Terminal:
             time.sleep(0.1)
 
     def ctrl_c(self) -> None:
-        """What Ctrl-C in the terminal does: SIGINT to the whole foreground process group."""
+        """Do what Ctrl-C in the terminal does: SIGINT to the whole foreground process group."""
         os.killpg(self.proc.pid, signal.SIGINT)
 
     def wait(self, timeout_s: float) -> int:
@@ -154,7 +156,7 @@ class Terminal:
                         f'{self.text()[-4000:]}')
 
     def left_over(self) -> list[int]:
-        """The processes of this terminal's session still running (after the command ended)."""
+        """Return the processes of this terminal's session left running after the command."""
         return session_pids(self.proc.pid)
 
     def close(self) -> None:

@@ -1,4 +1,5 @@
-"""Synthetic graph bags for the analysis and replay tests: real MCAP files written by BagWriter.
+"""
+Synthetic graph bags for the analysis and replay tests: real MCAP files written by BagWriter.
 
 ``joint_state`` serializes with rosbags (independent of the project's encoder). ``write_run_bag``
 writes an in-process simulation as the graph would record it (every graph topic, one message per
@@ -13,12 +14,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable
 
-import numpy as np
-from rosbags.typesys import Stores, get_typestore
-
 from cg_common.interfaces import FIELDS
 from cg_recording.bag_writer import BagWriter, OfferedQos
 from cg_sim.simulator import SimResult
+import numpy as np
+from rosbags.typesys import get_typestore, Stores
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 JS = 'sensor_msgs/msg/JointState'

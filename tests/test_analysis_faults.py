@@ -1,4 +1,5 @@
-"""``analyse`` on faulty runs and outputs: MRAC fallbacks, another graph's samples, full disks.
+"""
+``analyse`` on faulty runs and outputs: MRAC fallbacks, another graph's samples, full disks.
 
 Bags are real MCAP files written by BagWriter (tests/synthetic_bags.py) from an in-process
 simulation and read back by the real reader; the CLI checks run the real ``analyse`` executable.
@@ -9,19 +10,18 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 from pathlib import Path
-
-import matplotlib.image
-import numpy as np
-import pytest
-from cg_testing.recording import graph_scenario, ros_executable
-from synthetic_bags import write_run_bag
+import subprocess
 
 from cg_analysis.bag_run import read_bag
 from cg_analysis.metrics import compute_metrics
 from cg_common.interfaces import EARLIER_FIELDS, FIELDS
 from cg_sim.simulator import simulate
+from cg_testing.recording import graph_scenario, ros_executable
+import matplotlib.image
+import numpy as np
+import pytest
+from synthetic_bags import write_run_bag
 
 DT_NS = 10_000_000
 #: Two MRAC fallbacks: samples 200-299 (2.00-2.99 s) and 450-459 (4.50-4.59 s).
@@ -174,7 +174,7 @@ def test_out_is_an_existing_file(clean_bag, tmp_path):
 
 @pytest.fixture
 def tiny_tmpfs(tmp_path):
-    """A 64 KiB tmpfs (skipped where mounting is not allowed)."""
+    """Mount a 64 KiB tmpfs (skipped where mounting is not allowed)."""
     mnt = tmp_path / 'tiny'
     mnt.mkdir()
     proc = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64k', 'tmpfs', str(mnt)],

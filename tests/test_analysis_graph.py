@@ -3,19 +3,18 @@ from __future__ import annotations
 
 import json
 
-from graph_helpers import bag_columns
-import matplotlib.axes
-from mcap.reader import make_reader
-import numpy as np
-import pytest
-from cg_testing.recording import graph_bag, graph_scenario
-
 from cg_analysis import figures
 from cg_analysis.analyse import main as analyse_main
 from cg_analysis.bag_run import read_bag
 from cg_analysis.metrics import compute_metrics
 from cg_common.interfaces import FIELDS
 from cg_sim.simulator import simulate
+from cg_testing.recording import graph_bag, graph_scenario
+from graph_helpers import bag_columns
+import matplotlib.axes
+from mcap.reader import make_reader
+import numpy as np
+import pytest
 
 pytestmark = pytest.mark.graph
 
@@ -105,7 +104,7 @@ def test_analyse_writes_the_table_and_the_figures(graph_run, tmp_path, capsys):
 
 @pytest.fixture(scope='module')
 def normalised_run(tmp_path_factory):
-    """The same short run flown with the normalised law (gain gamma_n, dead zone epsilon_n m)."""
+    """Fly the same short run with the normalised law (gain gamma_n, dead zone epsilon_n m)."""
     from cg_bringup.supervisor import run_graph
 
     scenario = graph_scenario().replace(law='normalised')

@@ -1,4 +1,5 @@
-"""Smoke tests of the bench suite: each script runs at a tiny size and prints its table.
+"""
+Smoke tests of the bench suite: each script runs at a tiny size and prints its table.
 
 No timing assertions: speed is what ``bench/run_all.py`` reports, on demand. These only check
 that the scripts run end to end against the real code (real rclpy processes over DDS for the
@@ -9,9 +10,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -19,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / 'bench'
 sys.path.insert(0, str(BENCH))
 
-import benchlib  # noqa: E402
+import benchlib  # noqa: E402, I100 (bench/ is put on sys.path just above)
 
 
 def _run(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess:

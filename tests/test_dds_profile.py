@@ -16,9 +16,8 @@ import sys
 import textwrap
 import xml.etree.ElementTree as ET
 
-import pytest
-
 from cg_recording.replay_node import _fastdds_profile
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 GRAPH_PROFILE = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'config' / 'fastdds_graph.xml'
@@ -116,6 +115,8 @@ def _memory_policies(root: ET.Element) -> dict[str, str]:
 
 def test_every_graph_profile_frees_a_readers_big_samples_and_says_so() -> None:
     """
+    Check the memory policies and the mark of every graph profile.
+
     Readers DYNAMIC (a neighbour's 24 MB sample is freed once taken), writers what rmw_fastrtps
     sets itself, in the graph's, the compose file's and the replay's profiles; each carries the
     mark that makes a node apply them (ros_node.graph_dds_defaults).

@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from cg_bringup.demo import main as demo_main, simulated_error_reduction
 from cg_mrac.laws import RECOMMENDED_LAW
+import pytest
 
 pytestmark = pytest.mark.graph
 
@@ -41,6 +40,8 @@ def test_demo_writes_the_run_folder(tmp_path, capsys):
 
 def test_the_demos_error_reduction_is_the_readmes_7_6x(tmp_path):
     """
+    Check the README's 7.6 x against the demo's own figure.
+
     README: "same through the recorded node graph (dt 10 ms, ...) 7.6 x": the demo's defaults
     (200 s, 10 ms), flown in-process; the graph's bags hold exactly these runs (the test above
     checks bags = simulation in every demo), so this is the figure the demo prints.

@@ -82,7 +82,7 @@ CLIENT = textwrap.dedent("""
 
 
 def _cells(line: str) -> list[str]:
-    """The cells of a Markdown table row (``\\|`` is a ``|`` inside a cell)."""
+    r"""Return the cells of a Markdown table row (``\|`` is a ``|`` inside a cell)."""
     parts = re.split(r'(?<!\\)\|', line.strip())[1:-1]
     return [p.strip().replace('\\|', '|') for p in parts]
 
@@ -241,7 +241,7 @@ def _bounds(constraints: str) -> tuple[float | None, bool, float | None]:
 
 
 def _check_range(where: str, cell: str, desc: dict) -> None:
-    """The README's range cell says what the running node's descriptor says."""
+    """Check that the README's range cell says what the running node's descriptor says."""
     kind = desc['type']
     if cell == 'true / false':
         assert kind == BOOL, where

@@ -145,7 +145,7 @@ def _known_words() -> set[str]:
 
 
 def _workspace_executables() -> dict[str, Path]:
-    """Executable name -> path for ``install/<pkg>/lib/<pkg>/*`` (what run.sh puts on PATH)."""
+    """Map executable name -> path for ``install/<pkg>/lib/<pkg>/*`` (what run.sh puts on PATH)."""
     out: dict[str, Path] = {}
     for prefix in sorted(INSTALL.glob('*/')):
         for exe in sorted((prefix / 'lib' / prefix.name).glob('*')):
@@ -316,7 +316,7 @@ def run_sh_path() -> str:
 
 
 def node_executables() -> dict[str, str]:
-    """Executable -> node name, for the graph's nodes and the recorder (ROS nodes, no argparse)."""
+    """Map executable -> node name for the graph's nodes and the recorder (no argparse)."""
     return {s.executable: s.name for s in (*NODES, RECORDER)}
 
 
@@ -334,7 +334,7 @@ def run_sh_subcommands() -> set[str]:
 
 
 def launch_arguments(launch_file: Path) -> set[str] | None:
-    """The launch arguments declared by ``launch_file`` (from its source), or None if unknown."""
+    """Return the launch arguments ``launch_file`` declares in its source, or None if unknown."""
     tree = ast.parse(launch_file.read_text(encoding='utf-8'))
     names: set[str] = set()
     for node in ast.walk(tree):
@@ -654,7 +654,7 @@ def check_python_block(block: PythonBlock) -> list[str]:
 
 # --- parse-check: the real program, stopped right after its argparse --------------------------
 
-PARSE_HARNESS = r'''
+PARSE_HARNESS = r"""
 import argparse, contextlib, io, json, os, runpy, sys
 class Parsed(BaseException):
     pass
@@ -691,7 +691,7 @@ for kind, target, args in json.load(sys.stdin):
     except Exception as exc:
         results.append(f'{type(exc).__name__}: {exc}')
 print(json.dumps(results))
-'''
+"""
 
 
 def parse_check(items: list[tuple[str, str, list[str]]], cwd: Path) -> list[str | None]:
@@ -842,7 +842,7 @@ def test_supervisor_commands_run_short(where, args, tmp_path):
 
 
 def _bags(args: list[str]) -> list[str]:
-    """The positional (bag) arguments of an ``analyse`` command line."""
+    """Return the positional (bag) arguments of an ``analyse`` command line."""
     valued = ('--sim', '--out', '--label', '--dt-s', '--duration-s')
     return [a for i, a in enumerate(args)
             if not a.startswith('-') and (i == 0 or args[i - 1] not in valued)]

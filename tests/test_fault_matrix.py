@@ -55,14 +55,14 @@ def _wait_stepping(sup: Supervised, timeout_s: float = 120.0) -> None:
 
 
 def _assert_exact(bag, scenario) -> None:
-    """The bag's /plant/applied is the in-process simulation, every step once, exactly."""
+    """Check that the bag's /plant/applied is the in-process simulation, each step once."""
     t, cols, _ = bag_columns(bag, '/plant/applied')
     assert len(t) > 0
     np.testing.assert_array_equal(t, np.arange(scenario.n_steps) * scenario.plant.dt_ns)
     assert np.max(np.abs(cols['alpha_true'] - simulate(scenario).alpha)) == 0.0
 
 
-# ---- item 1: node deaths, handled per node by the graph's policy ---------------------------------
+# ---- item 1: node deaths, handled per node by the graph's policy --------------------------------
 @pytest.mark.timeout(300)
 def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
     bag = tmp_path / 'bag'
@@ -370,7 +370,7 @@ def test_item4_a_malformed_state_of_the_run_is_rejected_and_the_last_good_one_st
             graph.start('baseline')
             wait_until(lambda: len(got) == len(states), 120, 'the baseline to answer 11 states')
             wait_until(lambda: any(s.name == 'baseline' and s.values
-                                   and dict((v.key, v.value) for v in s.values)['steps'] == '11'
+                                   and {v.key: v.value for v in s.values}['steps'] == '11'
                                    for _, s in probe.statuses), 30, 'its status')
         status = [s for _, s in probe.statuses if s.name == 'baseline'][-1]
     finally:
@@ -488,7 +488,7 @@ def test_item9_a_late_subscriber_gets_the_next_sample_not_an_old_one(tmp_path):
 
 @pytest.mark.timeout(300)
 def test_item9_a_recorder_started_by_hand_loses_nothing(tmp_path):
-    """ros2 run cg_recording recorder -p output_dir:=..., then the graph: the plant waits for it."""
+    """ros2 run cg_recording recorder -p output_dir:=..., then the graph: the plant waits."""
     from cg_testing.recording import start_recorder, stop
 
     scenario = _scenario(5.0)
@@ -674,6 +674,8 @@ def test_item1_the_mrac_is_respawned_3_times_then_the_run_goes_on_without_it(tmp
 def test_item2_a_second_graph_appearing_mid_run_is_reported_after_the_ghost_wait_and_ignored(
         tmp_path):
     """
+    Check that a second graph appearing mid-run is reported after the ghost wait and ignored.
+
     Graph B's controllers and reference appear during A's run, with a plant of B's run id (one
     that skipped the check): A's plant reports it once GHOST_GRACE_S (6 s) have passed, not
     before; A's trajectory stays exactly ``simulate()``; A's nodes count B's samples foreign.
@@ -788,6 +790,8 @@ def test_item4_a_state_stamped_behind_in_a_real_graph_is_stale_and_changes_nothi
 def test_item4_a_far_ahead_state_confirmed_by_the_next_is_taken_after_a_controller_stall(
         tmp_path):
     """
+    Check that a far-ahead state is taken once the next one confirms it.
+
     Real time: the baseline stopped 11 s (longer than its 1000-sample window at 100 Hz); the
     first state it then takes is far ahead, refused, and taken once the next one confirms it.
     """

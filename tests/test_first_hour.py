@@ -120,6 +120,8 @@ def test_analyse_says_which_figures_it_wrote_and_why_not_the_others(tmp_path):
 
 def test_a_node_that_refuses_its_parameters_is_reported_as_such(capsys):
     """
+    Check that a node refusing its parameters is reported as such.
+
     The MRAC's exit 2 (bad parameters) is passed on as the run's, with its own reason: not the
     respawn policy's 'the plant flies on u_bl alone meanwhile', which no longer holds (issue 21
     item 3; the supervisor's own check refuses such values first, so this is the policy alone).

@@ -100,8 +100,8 @@ def test_graph_with_the_composite_law_behind_the_servo_matches_simulate(tmp_path
 
 def _fly_in_process_on_the_command(sc) -> np.ndarray:
     """simulate() with the law given the servo's command, not its deflection, as u_prev."""
-    plant, ctrl, law = sc.plant.make_plant(), sc.baseline.make_controller(), make_law(sc.law,
-                                                                                   sc.mrac)
+    plant, ctrl = sc.plant.make_plant(), sc.baseline.make_controller()
+    law = make_law(sc.law, sc.mrac)
     alpha, u_prev, dt = np.zeros(sc.n_steps), 0.0, sc.plant.dt_s
     for k in range(sc.n_steps):
         alpha[k] = plant.x[0]

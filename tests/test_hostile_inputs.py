@@ -59,9 +59,10 @@ def _missed_allowance(clean_missed: float, steps: float) -> float:
 
     2 % of the steps: what DDS itself spends delivering the two matched 24 MB messages to each
     reader before any node can refuse them (bench/hostile_inputs.py, docs/faults.md: up to +1.3 %
-    per matched message over three rounds); plus 3 sigma of the difference of two runs' missed-step counts
-    (Poisson: sqrt(2 n)), which on a loaded machine is the larger term (CI: clean 136 missed of
-    2029, the run beside it 175). The code before issue 21 missed 18 % of its steps here.
+    per matched message over three rounds); plus 3 sigma of the difference of two runs'
+    missed-step counts (Poisson: sqrt(2 n)), which on a loaded machine is the larger term (CI:
+    clean 136 missed of 2029, the run beside it 175). The code before issue 21 missed 18 % of its
+    steps here.
     """
     return clean_missed + 0.02 * steps + 3.0 * math.sqrt(2.0 * clean_missed)
 
@@ -94,6 +95,8 @@ def _side_by_side(tmp_path, during, *, record: bool = False, duration_s: float =
 # ---- item 1: an oversized message on an input topic -----------------------------------------
 def test_item1_one_20mb_message_on_each_input_topic_costs_the_run_nothing(tmp_path):
     """
+    Check that a 20 MB message on each input topic costs the run nothing.
+
     10^6 names and positions (24 MB) on /plant/state and /reference, from a plain publisher
     (ROS's default QoS) and from one with the graph's own QoS, which the nodes match and must
     refuse from the CDR header: missed steps within ``_missed_allowance`` of the clean run (2 % of
@@ -103,7 +106,8 @@ def test_item1_one_20mb_message_on_each_input_topic_costs_the_run_nothing(tmp_pa
     cases = [('/plant/state', False), ('/reference', False), ('/plant/state', True),
              ('/reference', True)]
     neighbours = [Neighbour('oversized', '--topic', topic, *(['--graph-qos'] if qos else []),
-                            '--node-name', f'neighbour{i}') for i, (topic, qos) in enumerate(cases)]
+                            '--node-name', f'neighbour{i}')
+                  for i, (topic, qos) in enumerate(cases)]
     rss: dict[str, tuple[float, float]] = {}
 
     def during(sup: Supervised, t0: float) -> None:
@@ -153,6 +157,8 @@ def test_item1_one_20mb_message_on_each_input_topic_costs_the_run_nothing(tmp_pa
 # ---- item 2: a flood ----------------------------------------------------------------------------
 def test_item2_a_flood_on_reference_is_contained_and_named(tmp_path):
     """
+    Check that a flood on /reference is contained and named.
+
     A plain publisher floods /reference for 10 s as fast as one Python process can: at most 2x
     the clean run's missed steps (+1 % of the steps for a clean run that misses almost none), no
     MRAC loss, alpha within the clean run's envelope; the plant names a publisher not of this
@@ -189,7 +195,7 @@ def test_item2_a_flood_on_reference_is_contained_and_named(tmp_path):
     assert np.max(np.abs(flooded['u_ad'])) <= np.max(np.abs(ref['u_ad'])) + 0.02
 
 
-# ---- item 3: NaN ---------------------------------------------------------------------------------
+# ---- item 3: NaN --------------------------------------------------------------------------------
 def _fake_controller(node, topic: str, nan_from: int, answered: list) -> None:
     """Answer every /plant/state as ``topic``'s controller would: 0.001, then NaN from step k."""
     pub = node.create_publisher(JointState, topic, publisher_qos(topic))
@@ -363,6 +369,8 @@ def test_item4_a_plant_stopped_for_5_s_and_3_s_blames_no_controller(tmp_path):
 # ---- item 5: what a bag holds besides the run -------------------------------------------------
 def test_item5_a_stray_and_a_20mb_message_in_a_bag_leave_it_analysable_and_replayable(tmp_path):
     """
+    Check that a stray and a 20 MB message leave a bag analysable and replayable.
+
     Recorded lock-step run with, on /plant/state, one message with other field names (no run
     id), one with the run's id but other field names, and a 20 MB one: analyse and replay
     leave them out with a count and a short notice, and read the run's own samples.

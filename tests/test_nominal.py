@@ -1,4 +1,5 @@
-"""The nominal response follows the tuning the run used (issue 12): synthetic bags, no graph.
+"""
+The nominal response follows the tuning the run used (issue 12): synthetic bags, no graph.
 
 A baseline-only run at the forward c.g. without noise *is* the nominal response of its own tuning,
 so RMS(alpha - nominal) of such a run must be ~0 (1e-17 here) when the analysis takes the tuning
@@ -9,14 +10,13 @@ from __future__ import annotations
 import dataclasses
 import json
 
-import numpy as np
-import pytest
-from synthetic_bags import parameter_event, write_run_bag
-
 from cg_analysis.analyse import main as analyse_main
 from cg_baseline.settings import BaselineSettings
 from cg_sim.scenario import get_scenario
 from cg_sim.simulator import SimResult, simulate
+import numpy as np
+import pytest
+from synthetic_bags import parameter_event, write_run_bag
 
 #: forward c.g., no noise, baseline only, square wave of period 2 s: 6 s at 10 ms.
 SCENARIO = get_scenario('forward_adaptive').replace(
@@ -27,7 +27,8 @@ K_SWITCH = 317  # the sample from which the baseline uses the live change
 
 
 def fly(scenario, changes=None) -> SimResult:
-    """``simulate(scenario)`` of a baseline-only run whose baseline is retuned live.
+    """
+    ``simulate(scenario)`` of a baseline-only run whose baseline is retuned live.
 
     ``changes``: sample k -> BaselineSettings from k on, as the baseline node applies them: k_i
     alone by ``set_k_i`` (``BaselineNode._on_change``); other fields by a controller with the
@@ -57,7 +58,7 @@ def fly(scenario, changes=None) -> SimResult:
 
 
 def declared(settings: BaselineSettings, t_ns: int = 0) -> list[tuple[int, bytes]]:
-    """The baseline's and the plant's declarations (the recorder's snapshot) at ``t_ns``."""
+    """Return the baseline's and the plant's declarations (the recorder's snapshot) at ``t_ns``."""
     return [(t_ns, parameter_event('baseline', dataclasses.asdict(settings), t_ns=t_ns)),
             (t_ns, parameter_event('plant', {'dt_s': SCENARIO.plant.dt_s, 'u_limit_rad': 0.0},
                                    t_ns=t_ns))]

@@ -1,4 +1,5 @@
-"""The nominal of a real graph run is the tuning it flew: --set at start, a live param set.
+"""
+The nominal of a real graph run is the tuning it flew: --set at start, a live param set.
 
 Both runs are baseline only at the forward c.g. without noise, so each run *is* the nominal
 response of its own tuning: the analysis must find RMS(alpha - nominal) ~0 (the graph equals the
@@ -9,17 +10,16 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from graph_helpers import Probe, PROBE_NAME, simulate_alpha, Supervised, wait_until
-from mcap_ros2.reader import read_ros2_messages
-import numpy as np
-import pytest
-from rclpy.parameter import Parameter
-
 from cg_analysis.analyse import main as analyse_main
 from cg_analysis.bag_run import read_bag
 from cg_baseline.settings import BaselineSettings
 from cg_sim.scenario import get_scenario
 from cg_sim.simulator import simulate
+from graph_helpers import Probe, PROBE_NAME, simulate_alpha, Supervised, wait_until
+from mcap_ros2.reader import read_ros2_messages
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
 
 pytestmark = pytest.mark.graph
 

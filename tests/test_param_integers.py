@@ -43,7 +43,7 @@ def _get(probe: Probe, node: str, names: list[str]) -> list:
 
 @pytest.fixture(scope='module')
 def mrac(tmp_path_factory):
-    """A real mrac_node with an integer start-up override (``-p gamma_z:=50``), and a probe."""
+    """Start a real mrac_node with an integer start-up override (``-p gamma_z:=50``); a probe."""
     log = tmp_path_factory.mktemp('param_int') / 'mrac.log'
     cmd = [str(find_executable('cg_mrac', 'mrac_node')), '--ros-args', '-r', '__node:=mrac',
            '--params-file', str(default_params_file()), '-p', 'gamma_z:=50']

@@ -7,20 +7,19 @@ import subprocess
 import sys
 import time
 
-from mcap.reader import make_reader
-from mcap_ros2.reader import read_ros2_messages
-import numpy as np
-import pytest
-from cg_testing.recording import (BAD_STAMP_NS, DIAG_EVERY, DT_NS, expected_value, ros_executable,
-                                run_publisher, sample_time_ns, start_recorder, stop, wait_ready)
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
-import yaml
-
 from cg_analysis.analyse import main as analyse_main
 from cg_analysis.bag_run import read_bag
 from cg_common.interfaces import FIELDS
 from cg_recording.msg_definition import message_definition
+from cg_testing.recording import (BAD_STAMP_NS, DIAG_EVERY, DT_NS, expected_value, ros_executable,
+                                  run_publisher, sample_time_ns, start_recorder, stop, wait_ready)
+from mcap.reader import make_reader
+from mcap_ros2.reader import read_ros2_messages
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+import yaml
 
 pytestmark = pytest.mark.graph
 

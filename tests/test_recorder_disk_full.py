@@ -1,4 +1,5 @@
-"""The recorder on a full disk (issue 11.8): one line, exit 6, a complete and readable bag.
+"""
+The recorder on a full disk (issue 11.8): one line, exit 6, a complete and readable bag.
 
 A real recorder process records the synthetic graph publisher (over DDS) into a 300 KiB tmpfs
 until the disk is full. Needs ``mount -t tmpfs`` (root); skipped, saying why, where it is not
@@ -12,19 +13,18 @@ import struct
 import subprocess
 import time
 
+from cg_common.interfaces import FIELDS
+from cg_recording.bag_writer import RESERVE_NAME
+from cg_recording.recorder_node import EXIT_DISK_FULL
+from cg_testing.recording import ros_executable, run_publisher, start_recorder, wait_ready
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 from mcap_ros2.reader import read_ros2_messages
 import pytest
-from cg_testing.recording import ros_executable, run_publisher, start_recorder, wait_ready
 from rosbags.rosbag2 import Reader
 import yaml
-
-from cg_common.interfaces import FIELDS
-from cg_recording.bag_writer import RESERVE_NAME
-from cg_recording.recorder_node import EXIT_DISK_FULL
 
 pytestmark = pytest.mark.graph
 
@@ -33,7 +33,7 @@ TMPFS_SIZE = '300k'
 
 @pytest.fixture
 def tiny_disk(tmp_path):
-    """A 300 KiB tmpfs mounted at a temporary directory (unmounted afterwards)."""
+    """Mount a 300 KiB tmpfs at a temporary directory (unmounted afterwards)."""
     mnt = tmp_path / 'disk'
     mnt.mkdir()
     out = subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={TMPFS_SIZE}', 'tmpfs',

@@ -1,4 +1,4 @@
-"""The reference node publishing r ahead (issue 14): same trajectory, a live change at its stamp."""
+"""The reference node publishing r ahead (issue 14): same trajectory, live change at its stamp."""
 from __future__ import annotations
 
 import re
@@ -19,7 +19,7 @@ NEW_AMPLITUDE = 0.08
 
 
 def _sequence(t_ns: np.ndarray, r: np.ndarray) -> tuple[float, ...]:
-    """The recorded r as a 'sequence' profile: (t, v) at every change."""
+    """Return the recorded r as a 'sequence' profile: (t, v) at every change."""
     edges = [0] + [int(i) for i in np.flatnonzero(np.diff(r)) + 1]
     return tuple(v for i in edges for v in (t_ns[i] * 1e-9, float(r[i])))
 

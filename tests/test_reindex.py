@@ -1,4 +1,5 @@
-"""``reindex``: a bag whose recorder was SIGKILLed becomes complete for every reader (issue 11.7).
+"""
+``reindex``: a bag whose recorder was SIGKILLed becomes complete for every reader (issue 11.7).
 
 Real processes: the recorder records the synthetic graph publisher over DDS and is killed mid-run;
 the ``reindex`` executable repairs the bag; rosbags (Reader, AnyReader), mcap_ros2 and mcap's
@@ -15,6 +16,12 @@ import struct
 import subprocess
 import time
 
+from cg_common.interfaces import FIELDS
+from cg_recording.bag_reader import BagError
+from cg_recording.bag_writer import RESERVE_NAME
+from cg_recording.reindex import reindex_bag, ReindexError
+from cg_testing.recording import (DT_NS, expected_value, ros_executable, run_publisher,
+                                  start_recorder, stop, wait_ready)
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Header, Message, Schema
@@ -22,17 +29,10 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.reader import read_ros2_messages
 import numpy as np
 import pytest
-from cg_testing.recording import (DT_NS, expected_value, ros_executable, run_publisher,
-                                start_recorder, stop, wait_ready)
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 import yaml
-
-from cg_common.interfaces import FIELDS
-from cg_recording.bag_reader import BagError
-from cg_recording.bag_writer import RESERVE_NAME
-from cg_recording.reindex import reindex_bag, ReindexError
 
 pytestmark = pytest.mark.graph
 
@@ -46,7 +46,7 @@ def _mcap(bag):
 
 
 def _stream(path):
-    """What mcap's stream reader sees: (header, schemas, channels, messages) up to the cut."""
+    """Return what mcap's stream reader sees up to the cut: header, schemas, channels, messages."""
     header, schemas, channels, messages = None, {}, {}, []
     with open(path, 'rb') as f:
         try:
@@ -79,7 +79,7 @@ def _records(path):
 
 
 def _check_indexes(path) -> None:
-    """The summary indexes every chunk of the file and every message in it (by channel)."""
+    """Check that the summary indexes every chunk of the file and each message in it."""
     data = path.read_bytes()
     with open(path, 'rb') as f:
         summary = make_reader(f).get_summary()
@@ -114,7 +114,7 @@ def _wait_for_flushes(path, n_flushes: int, timeout_s: float = 60.0) -> None:
 
 @pytest.fixture(scope='module')
 def killed(tmp_path_factory):
-    """A bag whose recorder was SIGKILLed mid-run, after at least two flushes (kept pristine)."""
+    """Record a bag whose recorder is SIGKILLed mid-run after two flushes (kept pristine)."""
     bag = tmp_path_factory.mktemp('killed') / 'bag'
     rec = start_recorder(bag, '-p', 'flush_period_s:=0.5')
     pub = None
@@ -138,7 +138,7 @@ def killed(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def closed(tmp_path_factory):
-    """A bag the recorder closed cleanly (SIGINT), of several chunks."""
+    """Record a bag the recorder closes cleanly (SIGINT), of several chunks."""
     bag = tmp_path_factory.mktemp('closed') / 'bag'
     rec = start_recorder(bag, '-p', 'flush_period_s:=0.2')  # several chunks
     try:

@@ -1,4 +1,5 @@
-"""Replay a recorded graph run at full speed into a fresh MRAC node and a probe (real processes).
+"""
+Replay a recorded graph run at full speed into a fresh MRAC node and a probe (real processes).
 
 The run is 3000 samples (fig3_aft, 30 s at 10 ms): more than the 1000-deep queues of the MRAC's
 subscriptions and the replay's publishers, so a replay that outruns them loses samples.
@@ -9,17 +10,16 @@ import os
 import signal
 import subprocess
 
-import numpy as np
-import pytest
-from cg_testing.recording import graph_scenario, ros_executable, stop
-from cg_testing.probe import start_probe, stop_probe
-
 from cg_analysis.bag_run import read_bag
 from cg_bringup.graph import build_params, write_params
 from cg_bringup.supervisor import run_graph
 from cg_common.cdr_vector import decode_joint_state
 from cg_common.interfaces import FIELDS
-from cg_recording.bag_reader import BagInfo, find_mcap, _read_records
+from cg_recording.bag_reader import _read_records, BagInfo, find_mcap
+from cg_testing.probe import start_probe, stop_probe
+from cg_testing.recording import graph_scenario, ros_executable, stop
+import numpy as np
+import pytest
 
 pytestmark = pytest.mark.graph
 
@@ -28,7 +28,7 @@ TOPICS = ['/plant/state', '/reference', '/plant/applied', '/baseline/output', '/
 
 
 def recorded(bag, topic: str) -> list[bytes]:
-    """The messages of ``topic`` in ``bag``, in file order."""
+    """Return the messages of ``topic`` in ``bag``, in file order."""
     path = find_mcap(bag)
     return [bytes(data) for t, _, _, data in _read_records(path, BagInfo(bag, path, False))
             if t == topic]
@@ -45,7 +45,7 @@ def by_stamp(messages: list[bytes]) -> dict[int, np.ndarray]:
 
 @pytest.fixture(scope='module')
 def graph_run(tmp_path_factory):
-    """A complete recording of 3000 lock-step samples of the real graph."""
+    """Record a complete run of 3000 lock-step samples of the real graph."""
     base = tmp_path_factory.mktemp('replay_source')
     scenario = graph_scenario().replace(duration_s=30.0)
     bag = base / 'bag'

@@ -1,4 +1,5 @@
-"""Bad input to the real ``replay`` executable: one clear line on stderr, a documented exit code.
+"""
+Bad input to the real ``replay`` executable: one clear line on stderr, a documented exit code.
 
 Exit codes (cg_recording.replay_node): 2 bad option / bag / topic, 3 no subscriber or lock-step
 consumer within --wait-timeout-s, 4 a lock-step answer missing (tests/test_replay.py).
@@ -6,23 +7,22 @@ consumer within --wait-timeout-s, 4 a lock-step answer missing (tests/test_repla
 from __future__ import annotations
 
 import os
-import subprocess
 from pathlib import Path
-
-from mcap.reader import make_reader
-import pytest
-from cg_testing.recording import ros_executable
-from synthetic_bags import joint_state, JS
+import subprocess
 
 from cg_common.interfaces import FIELDS
 from cg_recording.bag_writer import BagWriter, OfferedQos
+from cg_testing.recording import ros_executable
+from mcap.reader import make_reader
+import pytest
+from synthetic_bags import joint_state, JS
 
 N = 400
 
 
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory) -> Path:
-    """A small complete graph bag (BagWriter), several zstd chunks."""
+    """Write a small complete graph bag with BagWriter, of several zstd chunks."""
     path = tmp_path_factory.mktemp('replay_cli') / 'bag'
     with BagWriter(path, chunk_size=4096) as w:
         for topic in FIELDS:

@@ -1,8 +1,8 @@
 """The workspace is laid out as ROS users and CI expect."""
 import configparser
+from pathlib import Path
 import re
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
 

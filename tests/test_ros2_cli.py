@@ -123,7 +123,7 @@ def test_ros2_topic_pub_reference_flies_the_users_r_with_reference_false(tmp_pat
 
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
-    """The graph started by hand (ros2 run), stepping a long run; stopped with Ctrl-C."""
+    """Start the graph by hand (ros2 run), stepping a long run; stop it with Ctrl-C."""
     tools_env()
     tmp = tmp_path_factory.mktemp('ros2_cli_graph')
     params = _params()

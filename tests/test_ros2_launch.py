@@ -1,6 +1,8 @@
 """
-``ros2 launch cg_bringup cg_mrac.launch.py`` for real, as README.md and docs/ros-install.md /
-docs/faults.md tell users, each test against what the docs promise.
+``ros2 launch cg_bringup cg_mrac.launch.py`` for real, as the docs tell users.
+
+As README.md and docs/ros-install.md / docs/faults.md tell it, each test against what the docs
+promise.
 
 The real launch (tests/ros2_tools.py: ../shared/ros2-jazzy-tools; skipped without it) runs in a
 terminal of its own; Ctrl-C is SIGINT to that terminal's process group, as a shell sends it.
