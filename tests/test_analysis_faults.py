@@ -18,6 +18,7 @@ from cg_analysis.metrics import compute_metrics
 from cg_common.interfaces import EARLIER_FIELDS, FIELDS
 from cg_sim.simulator import simulate
 from cg_testing.recording import graph_scenario, ros_executable
+from cg_testing.tmpfs import tmpfs
 import matplotlib.image
 import numpy as np
 import pytest
@@ -175,16 +176,8 @@ def test_out_is_an_existing_file(clean_bag, tmp_path):
 @pytest.fixture
 def tiny_tmpfs(tmp_path):
     """Mount a 64 KiB tmpfs (skipped where mounting is not allowed)."""
-    mnt = tmp_path / 'tiny'
-    mnt.mkdir()
-    proc = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64k', 'tmpfs', str(mnt)],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs here: {proc.stderr.strip()}')
-    try:
+    with tmpfs(tmp_path / 'tiny', '64k', unavailable=pytest.skip) as mnt:
         yield mnt
-    finally:
-        subprocess.run(['umount', str(mnt)], check=True)
 
 
 def leftovers(directory: Path) -> list[str]:

@@ -547,15 +547,9 @@ def test_item7_recorder_sigkill_under_the_supervisor_is_reindexed(tmp_path):
 # ---- item 8 under the supervisor: the disk fills during a run ---------------------------------
 @pytest.mark.timeout(300)
 def test_item8_disk_full_under_the_supervisor_stops_the_run_with_exit_6(tmp_path):
-    import subprocess
+    from cg_testing.tmpfs import tmpfs
 
-    disk = tmp_path / 'disk'
-    disk.mkdir()
-    out = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=300k', 'tmpfs', str(disk)],
-                         capture_output=True, text=True)
-    if out.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs here ({(out.stderr or out.stdout).strip()})')
-    try:
+    with tmpfs(tmp_path / 'disk', '300k', unavailable=pytest.skip) as disk:
         bag = disk / 'bag'
         with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '600',
                         '--record', str(bag)) as sup:
@@ -564,8 +558,6 @@ def test_item8_disk_full_under_the_supervisor_stops_the_run_with_exit_6(tmp_path
             recorder = sup.node_log(RECORDER.name)
         t, _, _ = bag_columns(bag, '/plant/applied')
         meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
-    finally:
-        subprocess.run(['umount', '-l', str(disk)], capture_output=True)
     assert code == 6, text
     lines = [ln for ln in recorder.splitlines() if 'no space left on' in ln]
     assert len(lines) == 1 and 'Traceback' not in recorder, recorder

@@ -17,6 +17,7 @@ from cg_common.interfaces import FIELDS
 from cg_recording.bag_writer import RESERVE_NAME
 from cg_recording.recorder_node import EXIT_DISK_FULL
 from cg_testing.recording import ros_executable, run_publisher, start_recorder, wait_ready
+from cg_testing.tmpfs import tmpfs
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
@@ -34,17 +35,8 @@ TMPFS_SIZE = '300k'
 @pytest.fixture
 def tiny_disk(tmp_path):
     """Mount a 300 KiB tmpfs at a temporary directory (unmounted afterwards)."""
-    mnt = tmp_path / 'disk'
-    mnt.mkdir()
-    out = subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={TMPFS_SIZE}', 'tmpfs',
-                          str(mnt)], capture_output=True, text=True)
-    if out.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs here ({(out.stderr or out.stdout).strip()}); '
-                    'the disk-full test needs root')
-    try:
+    with tmpfs(tmp_path / 'disk', TMPFS_SIZE, unavailable=pytest.skip) as mnt:
         yield mnt
-    finally:
-        subprocess.run(['umount', '-l', str(mnt)], capture_output=True)
 
 
 def _fill(path: Path) -> None:

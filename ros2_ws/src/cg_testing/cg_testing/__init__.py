@@ -16,5 +16,7 @@
 Test support shared by tests/ and bench/ (as rosbag2_test_common is for rosbag2).
 
 ``recording``: a synthetic publisher of the graph's topics, recorder start and stop, a short
-recorded graph run; ``probe``: a subscriber process that keeps every message it takes.
+recorded graph run; ``probe``: a subscriber process that keeps every message it takes;
+``hostile``: a neighbour that floods or sends oversized messages; ``tmpfs``: a small mounted
+disk for the disk-full tests.
 """
