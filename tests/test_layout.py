@@ -1,4 +1,9 @@
-"""The package layout docs/design.md states: one direction of dependencies, declared, balanced."""
+"""
+The layout docs/design.md states: one direction of dependencies, declared, balanced.
+
+Also: no module above ``MAX_LINES`` without its reason in ``OVERSIZE``; a package's tests import
+only what its package.xml declares; bench/ does not import from tests/; one tmpfs helper.
+"""
 from __future__ import annotations
 
 import ast
@@ -63,3 +68,99 @@ def test_no_package_holds_much_more_than_a_third_of_the_code():
     total = sum(lines.values())
     worst = max(lines, key=lines.get)
     assert lines[worst] <= 0.36 * total, f'{worst}: {lines[worst]} of {total} lines'
+
+
+# ---- module size: one module, one job a reader can hold ---------------------------------------
+
+ROOT = SRC.parents[1]
+#: Lines a module may have before it needs a reason to be kept whole.
+MAX_LINES = 400
+#: The modules above ``MAX_LINES``, each with why it is one module. A module that shrinks below
+#: the limit must leave the list (the test says so), so the list is always the current one.
+OVERSIZE: dict[str, str] = {
+    'ros2_ws/src/cg_common/cg_common/cdr_vector.py': 'one wire format, its encoder and decoder '
+                                                     'kept side by side',
+    'ros2_ws/src/cg_mrac/cg_mrac/law_core.py': 'one sample step shared by every law, scalar '
+                                               'and batched',
+    'ros2_ws/src/cg_bringup/cg_bringup/supervisor.py': 'one process supervisor: start, watch, '
+                                                       'respawn and stop the graph',
+    'ros2_ws/src/cg_bringup/cg_bringup/graph.py': 'the one description of the node graph',
+    'ros2_ws/src/cg_analysis/cg_analysis/study_kernel.py': 'one batched kernel mirroring the '
+                                                           "simulator's sample sequence",
+    'ros2_ws/src/cg_analysis/cg_analysis/study.py': 'one study: its grid, runs and report',
+    'ros2_ws/src/cg_recording/cg_recording/bag_writer.py': "one file format, rosbag2's MCAP "
+                                                           'layout, written',
+    'ros2_ws/src/cg_recording/cg_recording/reindex.py': "one algorithm, rosbag2's reindexer",
+    'ros2_ws/src/cg_recording/cg_recording/recorder_node.py': 'one node: subscriptions, writer '
+                                                              'and shutdown of a recording',
+    'ros2_ws/src/cg_recording/cg_recording/replay_node.py': 'one node: a bag played back into '
+                                                            'the graph',
+    'ros2_ws/src/cg_plant/cg_plant/plant_node.py': 'one node: the plant, its clock and the '
+                                                   'lock-step',
+    'tests/graph_helpers.py': 'one toolbox of the graph tests: node processes, probe, bags',
+    'tests/test_docker.py': 'one file per delivery path: the Docker image and compose file',
+    'tests/test_hostile_inputs.py': 'one row per hostile input of docs/faults.md',
+    'tests/test_fault_matrix.py': 'one test per row of the fault matrix of docs/faults.md',
+    'tests/test_docs_commands.py': 'one harness: every documented command, resolved or run',
+}
+
+
+def _python_files() -> list[Path]:
+    files = list(SRC.glob('*/*/*.py'))  # each package's modules, test/ and launch/
+    files += sorted((ROOT / 'tests').glob('*.py')) + sorted((ROOT / 'bench').glob('*.py'))
+    return sorted(files)
+
+
+def _line_count(path: Path) -> int:
+    return len(path.read_text(encoding='utf-8').splitlines())
+
+
+def test_no_module_is_over_the_size_limit_without_a_reason():
+    over = {str(p.relative_to(ROOT)): _line_count(p) for p in _python_files()
+            if _line_count(p) > MAX_LINES}
+    unexplained = {p: n for p, n in over.items() if p not in OVERSIZE}
+    assert not unexplained, (f'modules above {MAX_LINES} lines: split them, or add each to '
+                             f'OVERSIZE with the reason it is one module: {unexplained}')
+
+
+def test_the_oversize_list_is_current():
+    for path, reason in OVERSIZE.items():
+        assert (ROOT / path).is_file(), f'{path} is gone: remove it from OVERSIZE'
+        assert _line_count(ROOT / path) > MAX_LINES, (f'{path} is within {MAX_LINES} lines now: '
+                                                      'remove it from OVERSIZE')
+        assert reason and '\n' not in reason and 'TODO' not in reason.upper(), path
+
+
+# ---- what tests/ and bench/ may import ----------------------------------------------------------
+
+def test_bench_does_not_import_from_tests():
+    """bench/ shares code with the tests through cg_testing or bench/benchlib.py, not tests/."""
+    helpers = {p.stem for p in (ROOT / 'tests').glob('*.py')}
+    for path in sorted((ROOT / 'bench').glob('*.py')):
+        text = path.read_text(encoding='utf-8')
+        used = _imports(path) & (helpers | {'tests'})
+        assert not used, f'{path.relative_to(ROOT)} imports {sorted(used)} from tests/'
+        assert "'tests'" not in text and '"tests"' not in text, (
+            f'{path.relative_to(ROOT)} puts tests/ on its path')
+
+
+def test_package_tests_import_only_their_package_and_its_dependencies():
+    """A package's test/ runs under ``colcon test`` alone: only what package.xml declares."""
+    for pkg in PACKAGES:
+        root = ET.parse(SRC / pkg / 'package.xml').getroot()
+        declared = {e.text for e in root if e.tag in ('exec_depend', 'depend', 'test_depend')}
+        local = {p.stem for p in (SRC / pkg / 'test').glob('*.py')}
+        for path in sorted((SRC / pkg / 'test').glob('*.py')):
+            used = {m for m in _imports(path) if m.startswith('cg_')} - {pkg} - local
+            assert used <= declared, (f'{path.relative_to(SRC)} imports {sorted(used - declared)}'
+                                      f', not a dependency of {pkg}/package.xml')
+
+
+def test_disk_full_tests_mount_their_tmpfs_through_cg_testing():
+    """One tmpfs helper (cg_testing.tmpfs): no other module runs mount -t tmpfs itself."""
+    needle = "'mount', '-t', " + "'tmpfs'"
+    for path in _python_files():
+        if path.is_relative_to(SRC / 'cg_testing'):  # the helper and its own tests
+            continue
+        text = path.read_text(encoding='utf-8')
+        assert needle not in text, f'{path.relative_to(ROOT)} mounts a tmpfs'
