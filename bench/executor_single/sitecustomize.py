@@ -1,4 +1,5 @@
-"""Bench only (``bench_lockstep.py --executor single``): nodes spin a SingleThreadedExecutor.
+"""
+Bench only (``bench_lockstep.py --executor single``): nodes spin a SingleThreadedExecutor.
 
 With this directory first on PYTHONPATH, Python imports this module at the start of every process
 of the run (supervisor and nodes); it sets the default executor of ``cg_common.ros_node.run``
