@@ -15,50 +15,24 @@
 """
 The plant simulator node: owns simulation time, publishes /clock, /plant/state, /plant/applied.
 
-Per step k (t_k = k * dt_ns), as in ``cg_sim.simulator``: ``PitchPlant.measure()`` gives y_k,
-published on /plant/state; when u_bl and u_ad stamped t_k are in, ``PitchPlant.step(u_bl + u_ad)``
-applies them (elevator limit, and the optional delay and servo, inside) and /plant/applied
-reports what was applied (u: the command after the limits, before the delay and servo).
-
-Lock-step mode advances as soon as both inputs of step k arrived (deterministic, as fast as the
-graph allows). Real-time mode steps at ``rate_hz`` with a zero-order hold of the latest inputs,
-in a thread of its own on absolute deadlines t0 + k * period (``cg_common.deadline``, as
-ros2_control's update loop; not an rclpy timer): a step that ends after the next deadline skips
-it (counted, the schedule does not drift). The inputs arrive on the executor thread; one lock
-hands them over. At the end and on /diagnostics the plant reports, rttest-style
-(``cg_plant.latency``): period, latency state -> both controls (min / mean / p50 / p99 / max),
-wake-up latency, overruns, skipped and missed deadlines, and the real-time settings the OS
-granted (``cg_common.rt_settings``).
-
-Faults (docs/faults.md): no valid u_ad within ``mrac_timeout_s`` -> the plant goes on with
-u_ad = 0 (WARN on /diagnostics) and takes u_ad back as soon as the MRAC answers validly again; no
-valid u_bl within ``baseline_timeout_s`` -> the run ends with an error (exit code 3). Malformed
-input messages are rejected and counted, and the last good value stands in for them, but only
-until the timeout: a controller whose every answer is rejected (NaN) is a lost controller. The
-watchdogs measure the controllers, not the plant: time in which the plant's own process did not
-run (SIGSTOP, swap, a long pause: a gap of its 20 ms watchdog timer) does not count against them;
-the plant reports such a stall (WARN with its length, ``stalls`` / ``stalled_s``). Every sample
-carries the run id (``run_source``) in header.frame_id, and only inputs of this run and of the
-current step enter the loop; others are counted as foreign. Before step 0 the plant refuses to
-start (exit code 5) while another cg-mrac graph is on the ROS domain (nodes of the graph's names
-twice, or other graph publishers of the graph's topics); one appearing mid-run is reported (WARN)
-and never mixed in. A publisher that is not of any graph (it lacks the graph's QoS:
-``cg_common.ros_node.admitted``) is never matched with the loop; it is named in a WARN.
-In lock-step the plant sends y_k again every ``resend_period_s`` while it waits, so a node
-restarted mid-run (respawned reference or MRAC) picks the loop up.
+Per step k (t_k = k * dt_ns), as in ``cg_sim.simulator``: ``PitchPlant.measure()`` gives y_k on
+/plant/state; once u_bl and u_ad stamped t_k are in, ``PitchPlant.step(u_bl + u_ad)`` applies them
+and /plant/applied reports what was applied. Lock-step advances when both inputs of step k
+arrived; real time steps at ``rate_hz`` on the latest inputs (``cg_plant.rt_stepper``). Before
+step 0 the ``cg_plant.start_gate`` waits for the graph. This module keeps the steps, the inputs,
+the watchdogs and the fallback to u_ad = 0 (docs/faults.md), and the re-sends of y_k.
 """
 from __future__ import annotations
 
 import functools
-import os
 import threading
 import time
 
 from cg_common.cdr_vector import encode_time_message
-from cg_common.deadline import DeadlineLoop, set_timer_slack_ns, Tick
+from cg_common.deadline import Tick
 from cg_common.entry import stop_signal
 from cg_common.exit_codes import EXIT_BASELINE_LOST, EXIT_GRAPH_INCOMPLETE, EXIT_OTHER_GRAPH
-from cg_common.interfaces import FIELDS, MATCHED_KEY, NODE_NAMES
+from cg_common.interfaces import NODE_NAMES
 from cg_common.node_settings import RunIdSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
 from cg_common.ros_node import (admitted, publisher_qos, run, subscriber_qos,
@@ -69,6 +43,9 @@ from cg_common.run_source import new_run_id
 from cg_plant.latency import LatencyStats
 from cg_plant.node_settings import PlantNodeSettings
 from cg_plant.plant_settings import PlantSettings
+from cg_plant.rt_stepper import RealTimeStepper
+from cg_plant.start_gate import (domain_text, GHOST_GRACE_S, INCOMPLETE, OTHER_GRAPH, START,
+                                 StartGate)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -89,23 +66,9 @@ STALL_REPORT_S = 0.5
 #: machine, where the 1 s MRAC timeout then fired. The plant logs the time ("u_ad back 0.22 s
 #: after the stall"). No controller can answer meanwhile, so it is not counted against them.
 STALL_REDISCOVERY_S = 3.0
-#: How long a conflicting node may stay on the graph before it counts: a node that died without
-#: goodbye (SIGKILL) stays listed until its DDS lease expires (4 s with config/fastdds_graph.xml).
-GHOST_GRACE_S = 6.0
-#: Before step 0 the plant watches the graph at least this long (DDS discovery: a recorder or
-#: another graph already on the domain is seen before the plant decides there is none).
-DISCOVERY_S = 3.0
 #: At the run's end the plant waits up to this long per publisher for every subscriber's
 #: acknowledgement (one heartbeat, 50 ms with config/fastdds_graph.xml, when nothing was lost).
 DRAIN_ACK_S = 1.0
-#: Topics only this graph's own node publishes (the plant: the first two).
-_OWN_TOPICS = ('/plant/state', '/plant/applied', '/baseline/output', '/mrac/output',
-               '/reference')
-
-
-def domain_text() -> str:
-    """Return ``ROS_DOMAIN_ID=N`` of this process (0 when unset, as ROS takes it)."""
-    return f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '') or '0'}"
 
 
 def _locked(method):
@@ -134,8 +97,6 @@ class PlantNode(Node):
         self.realtime = run_cfg.mode == 'realtime'
         self.exit_code: int | None = None
         self._started = False
-        self._created_wall = time.monotonic()
-        self._all_up_wall: float | None = None
         self._state_wall = 0.0
         self._u_bl: float | None = None   # inputs stamped t_k (lock-step), None = not yet in
         self._u_ad: float | None = None
@@ -153,14 +114,8 @@ class PlantNode(Node):
         self.rejected = {'/baseline/output': 0, '/mrac/output': 0}
         self.foreign = {'/baseline/output': 0, '/mrac/output': 0}
         self._seen_bad = 0  # rejected + foreign at the last status
-        self._conflict_since: float | None = None  # another graph seen on the domain since
-        self._conflict = ''
-        self._outsiders = ''  # publishers of the graph's topics that are not of a graph
         self._outsiders_reported = ''
-        self._recorder_seen = False
         self._conflict_reported = False
-        self._ticking = False
-        self._period_s = 0.0
         self._state_bytes = b''
         self._sent_wall = 0.0  # last (re)send of y_k
         self.resends = 0
@@ -168,8 +123,7 @@ class PlantNode(Node):
         self.mrac_losses = 0
         self.latency = LatencyStats()
         self.rt_granted = RT_OFF  # cg_common.ros_node.run sets what the OS granted
-        self._halt = threading.Event()
-        self._clock_thread: threading.Thread | None = None
+        self._stepper = RealTimeStepper(self._lock, self._tick, self._done)
         self._run_wall0 = 0.0
         self._state = VectorWriter('/plant/state', self.run_id)
         self._applied = VectorWriter('/plant/applied', self.run_id)
@@ -190,16 +144,18 @@ class PlantNode(Node):
             self.create_subscription(JointState, '/mrac/output', self._on_mrac,
                                      subscriber_qos('/mrac/output'), raw=True,
                                      event_callbacks=self.unmatched.callbacks('/mrac/output'))
+        self.gate = StartGate(self, self._pub_state, self._pub_applied, self.run_params,
+                              mrac_enabled=run_cfg.mrac_enabled, admitted=admitted,
+                              now=time.monotonic())
         # Before step 0: who of the nodes waited for has matched which publishers (handshake).
-        self._matched: dict[str, dict[str, str]] = {}
         self._status_sub = self.create_subscription(DiagnosticArray, '/diagnostics',
-                                                    self._on_status, 100)
+                                                    self.gate.on_status, 100)
         self._watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._watch)
         self.create_timer(run_cfg.diagnostics_period_s, self.publish_status)
         self.get_logger().info(
             f'plant ready: run {self.run_id}, {run_cfg.mode}, {self.n_steps} steps of '
             f'{cfg.dt_s} s, mrac {self._mrac}, {domain_text()}; waiting for '
-            f'{sorted(self._expected_nodes())}')
+            f'{sorted(self.gate.expected_nodes())}')
 
     # ---- time and start-up -------------------------------------------------------------
     @property
@@ -212,102 +168,6 @@ class PlantNode(Node):
         """Return the simulation time of the current step (ns)."""
         return self.plant.k * self.dt_ns
 
-    def _expected_nodes(self) -> set[str]:
-        names = {NODE_NAMES['baseline']}
-        if self.run_params.settings.reference_enabled:
-            names.add(NODE_NAMES['reference'])
-        if self._mrac != 'disabled':
-            names.add(NODE_NAMES['mrac'])
-        if self._recorder_seen:
-            names.add(NODE_NAMES['recorder'])
-        return names | set(self.run_params.settings.extra_nodes())
-
-    def _other_graph(self) -> str:
-        """
-        Describe another cg-mrac graph on the domain ('' if none): names twice, publishers.
-
-        Only publishers that offer the graph's QoS (``ros_node.admitted``: a graph node's) count;
-        the others are not of any graph, are never matched with the loop and go to
-        ``self._outsiders`` (reported, not refused).
-        """
-        names = [n for n, _ in self.get_node_names_and_namespaces()]
-        twice = sorted({n for n in NODE_NAMES.values() if names.count(n) > 1})
-        external = not self.run_params.settings.reference_enabled
-        allowed = {'/plant/state': 1, '/plant/applied': 1,
-                   '/reference': 10 ** 6 if external else 1}
-        extra, outsiders = [], []
-        for topic in _OWN_TOPICS:
-            infos = self.get_publishers_info_by_topic(topic)
-            ours = sum(admitted(i.qos_profile) for i in infos)
-            if ours > allowed.get(topic, 1):
-                extra.append(f'{ours} graph publishers on {topic}')
-            if not (external and topic == '/reference'):  # there any publisher is taken
-                outsiders += [f'/{i.node_name} on {topic}' for i in infos
-                              if not admitted(i.qos_profile)]
-        self._outsiders = ', '.join(sorted(outsiders))
-        parts = ([f"nodes {', '.join('/' + n for n in twice)} twice"] if twice else []) + extra
-        return '; '.join(parts)
-
-    def _check_domain(self, now: float, conflict: str | None = None) -> bool:
-        """
-        Return True while another graph has been on the domain for GHOST_GRACE_S.
-
-        ``conflict``: ``_other_graph()`` if the caller asked the graph already.
-        """
-        conflict = self._other_graph() if conflict is None else conflict
-        if not conflict:
-            self._conflict_since, self._conflict = None, ''
-            return False
-        self._conflict = conflict
-        if self._conflict_since is None:
-            self._conflict_since = now
-        return now - self._conflict_since >= GHOST_GRACE_S
-
-    def _missing_nodes(self) -> set[str]:
-        on_state = {i.node_name for i in self.get_subscriptions_info_by_topic('/plant/state')}
-        on_applied = {i.node_name for i in
-                      self.get_subscriptions_info_by_topic('/plant/applied')}
-        extra = set(self.run_params.settings.extra_nodes())
-        if self._recorder_seen:
-            extra.add(NODE_NAMES['recorder'])
-        missing = (self._expected_nodes() - extra - on_state) | (extra - on_state - on_applied)
-        if not missing and self._pub_state.get_subscription_count() < len(on_state):
-            missing = {'(matching /plant/state)'}
-        if not missing and self._pub_applied.get_subscription_count() < len(on_applied):
-            missing = {'(matching /plant/applied)'}  # an input-aware MRAC needs every record
-        if not missing:
-            missing = self._unmatched(extra)
-        return missing
-
-    def _on_status(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            matched = {v.key[len(MATCHED_KEY):]: v.value for v in status.values
-                       if v.key.startswith(MATCHED_KEY)}
-            if matched:
-                self._matched[status.name] = matched
-
-    def _run_topics(self) -> set[str]:
-        """Return the per-step topics this run publishes (the handshake checks them)."""
-        skip = set()
-        if self._mrac == 'disabled':
-            skip.add('/mrac/output')
-        if not self.run_params.settings.reference_enabled:
-            skip.add('/reference')
-        return (set(FIELDS) | {'/clock'}) - skip
-
-    def _unmatched(self, waited: set[str]) -> set[str]:
-        """Return '<node> <topic>' for each topic a waited-for node has not matched yet."""
-        out = set()
-        for node in waited:
-            matched = self._matched.get(node)
-            if matched is None:
-                if node == NODE_NAMES['recorder']:  # it always reports: wait for it
-                    out.add(f'{node} (its matched-publishers status)')
-                continue
-            out |= {f'{node} {topic}' for topic in self._run_topics() & set(matched)
-                    if not matched[topic].isdigit() or int(matched[topic]) < 1}
-        return out
-
     def _start(self) -> None:
         self._started = True
         self._run_wall0 = time.monotonic()
@@ -318,31 +178,17 @@ class PlantNode(Node):
     def _start_clock(self) -> None:
         """Real time: step 0 is answered (u_bl_0 in); the step thread starts now."""
         rate = self.run_params.settings.rate_hz or 1.0 / self.params.settings.dt_s
-        self._period_s = 1.0 / rate
-        self.latency.period_s = self._period_s
+        self.latency.period_s = 1.0 / rate
         self._run_wall0 = time.monotonic()
-        self._ticking = True
-        loop = DeadlineLoop(int(round(1e9 / rate)))
-        self._clock_thread = threading.Thread(target=self._clock_loop, args=(loop,),
-                                              name='plant-step', daemon=True)
-        self._clock_thread.start()
+        self._stepper.start(rate)
 
-    def _clock_loop(self, loop: DeadlineLoop) -> None:
-        """Run the step thread: one step per deadline of ``loop`` until the run ends."""
-        set_timer_slack_ns(1)  # wake-ups not merged (a SCHED_FIFO thread has no slack anyway)
-        while not self._halt.is_set():
-            tick = loop.wait()
-            with self._lock:
-                if self._halt.is_set() or self.exit_code is not None or self.k >= self.n_steps:
-                    return
-                self._tick(tick)
+    def _done(self) -> bool:
+        """Return True once the run has ended or has taken its last step (the step thread)."""
+        return self.exit_code is not None or self.k >= self.n_steps
 
     def _stop_clock(self) -> None:
         """End the step thread (it finishes the step it is in)."""
-        self._halt.set()
-        thread = self._clock_thread
-        if thread is not None and thread is not threading.current_thread():
-            thread.join(timeout=5.0)
+        self._stepper.stop()
 
     # ---- inputs -----------------------------------------------------------------------
     def _read(self, topic: str, data: bytes,
@@ -388,7 +234,7 @@ class PlantNode(Node):
             self.latency.answered(t_ns, time.monotonic())
         if self._started and t_ns == self.t_ns and self._u_bl is None:
             self._u_bl = value
-            if self.realtime and not self._ticking:
+            if self.realtime and not self._stepper.running:
                 self._start_clock()
             self._try_step()
 
@@ -504,32 +350,7 @@ class PlantNode(Node):
         self._stalled(now)
         cfg = self.run_params.settings
         if not self._started:
-            if not self._recorder_seen and NODE_NAMES['recorder'] in {
-                    n for n, _ in self.get_node_names_and_namespaces()}:
-                # A recorder on the graph records this run: wait for it like for wait_for.
-                self._recorder_seen = True
-                self.get_logger().info('recorder on the graph: waiting for it before step 0')
-            if self._check_domain(now):
-                self._finish(EXIT_OTHER_GRAPH, f'another cg-mrac graph is on {domain_text()} '
-                             f'({self._conflict}): not starting; stop it or use another '
-                             'ROS_DOMAIN_ID')
-                return
-            if now - self._created_wall < DISCOVERY_S:
-                return
-            missing = self._missing_nodes()
-            if not missing and self._conflict:
-                return  # wait: a killed node's ghost goes within GHOST_GRACE_S
-            if not missing and (cfg.extra_nodes() or self._recorder_seen):
-                # The plant sees the extra node (recorder) subscribed, but the other publishers
-                # (baseline, reference, MRAC) may match it a little later: give discovery time.
-                self._all_up_wall = self._all_up_wall or now
-                if now - self._all_up_wall >= cfg.wait_for_settle_s:
-                    self._start()
-            elif not missing:
-                self._start()
-            elif now - self._created_wall > cfg.start_timeout_s:
-                self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after '
-                             f'{cfg.start_timeout_s} s: still waiting for {sorted(missing)}')
+            self._await_start(now)
             return
         if not self._inputs_in():
             self._resend(now)
@@ -550,6 +371,24 @@ class PlantNode(Node):
                          f'mrac lost: {ad_why} for {ad_timeout} s at t = {self.t_ns * 1e-9:.3f} s;'
                          ' continuing on u_bl alone (u_ad = 0)')
             self._try_step()
+
+    def _await_start(self, now: float) -> None:
+        """Before step 0: start, or end the run, as the start gate decides."""
+        gate = self.gate
+        if gate.notice_recorder():
+            # A recorder on the graph records this run: wait for it like for wait_for.
+            self.get_logger().info('recorder on the graph: waiting for it before step 0')
+        verdict = gate.verdict(now)
+        if verdict == OTHER_GRAPH:
+            self._finish(EXIT_OTHER_GRAPH, f'another cg-mrac graph is on {domain_text()} '
+                         f'({gate.conflict}): not starting; stop it or use another '
+                         'ROS_DOMAIN_ID')
+        elif verdict == START:
+            self._start()
+        elif verdict == INCOMPLETE:
+            timeout = self.run_params.settings.start_timeout_s
+            self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after {timeout} s: still '
+                         f'waiting for {sorted(gate.missing)}')
 
     def _waited(self, now: float, seen: float, bad_since: float | None, pending: bool,
                 what: str) -> tuple[float, str, bool]:
@@ -613,8 +452,8 @@ class PlantNode(Node):
                   ('foreign_u_ad', self.foreign['/mrac/output']),
                   ('resends', self.resends), ('stalls', self.stalls),
                   ('stalled_s', round(self.stalled_s, 3)), ('run_id', self.run_id),
-                  ('other_graph', self._conflict),
-                  ('outside_publishers', self._outsiders),
+                  ('other_graph', self.gate.conflict),
+                  ('outside_publishers', self.gate.outsiders),
                   ('unmatched_publishers', self.unmatched.total),
                   ('steps_per_s', round(self.k / elapsed, 1) if elapsed > 0 else 0.0)]
         if self.realtime:
@@ -634,7 +473,7 @@ class PlantNode(Node):
 
     def publish_status(self) -> None:
         """Periodic health on /diagnostics (the graph is asked outside the step lock)."""
-        conflict = self._other_graph() if self._started and self.exit_code is None else None
+        conflict = self.gate.other_graph() if self._started and self.exit_code is None else None
         with self._lock:
             self._publish_status(conflict)
 
@@ -644,24 +483,25 @@ class PlantNode(Node):
         bad_now = sum(self.rejected.values()) + sum(self.foreign.values())
         bad, self._seen_bad = bad_now - self._seen_bad, bad_now
         if self._started:
-            self._check_domain(time.monotonic(), conflict)
-            if self._outsiders and self._outsiders != self._outsiders_reported:
+            self.gate.check_domain(time.monotonic(), conflict)
+            outsiders = self.gate.outsiders
+            if outsiders and outsiders != self._outsiders_reported:
                 # Not another graph: publishers without the graph's QoS, which DDS never
                 # matches with the loop (a user's node, ros2 topic pub, a flood): named once
                 # per change, besides the period's status.
-                self._outsiders_reported = self._outsiders
+                self._outsiders_reported = outsiders
                 self._report(DiagnosticStatus.WARN, (
-                    f'publisher(s) not of this graph on {domain_text()}: {self._outsiders}; '
+                    f'publisher(s) not of this graph on {domain_text()}: {outsiders}; '
                     'their QoS offers no graph lease, so DDS does not match them with the loop '
                     'and none of their samples reach it'))
         if not self._started:
             level, message = DiagnosticStatus.OK, 'waiting for nodes'
         elif self._mrac == 'lost':
             level, message = DiagnosticStatus.WARN, 'mrac lost: running on u_bl alone'
-        elif self._conflict and time.monotonic() - self._conflict_since >= GHOST_GRACE_S:
+        elif self.gate.conflict and time.monotonic() - self.gate.conflict_since >= GHOST_GRACE_S:
             level, message = DiagnosticStatus.WARN, (
-                f'another cg-mrac graph on {domain_text()} ({self._conflict}): its samples are '
-                'ignored')
+                f'another cg-mrac graph on {domain_text()} ({self.gate.conflict}): its samples '
+                'are ignored')
             if not self._conflict_reported:
                 self._conflict_reported = True
                 self._report(level, message)
