@@ -20,7 +20,8 @@ Per step k (t_k = k * dt_ns), as in ``cg_sim.simulator``: ``PitchPlant.measure()
 and /plant/applied reports what was applied. Lock-step advances when both inputs of step k
 arrived; real time steps at ``rate_hz`` on the latest inputs (``cg_plant.rt_stepper``). Before
 step 0 the ``cg_plant.start_gate`` waits for the graph. This module keeps the steps, the inputs,
-the watchdogs and the fallback to u_ad = 0 (docs/faults.md), and the re-sends of y_k.
+the watchdogs (``cg_plant.watchdog``) and the fallback to u_ad = 0 (docs/faults.md), and the
+re-sends of y_k. Over 400 lines: the inputs, steps, watchdog and status share one locked state.
 """
 from __future__ import annotations
 
@@ -46,6 +47,7 @@ from cg_plant.plant_settings import PlantSettings
 from cg_plant.rt_stepper import RealTimeStepper
 from cg_plant.start_gate import (domain_text, GHOST_GRACE_S, INCOMPLETE, OTHER_GRAPH, START,
                                  StartGate)
+from cg_plant.watchdog import InputWatch, StallWatch, WATCHDOG_PERIOD_S
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -55,17 +57,6 @@ from sensor_msgs.msg import JointState
 __all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'EXIT_OTHER_GRAPH', 'PlantNode',
            'main']
 
-WATCHDOG_PERIOD_S = 0.02
-#: A gap of the watchdog timer longer than this is a stall of the plant's own process: reported.
-STALL_REPORT_S = 0.5
-#: After a reported stall the controllers get this long on top of their timeouts. A stall longer
-#: than the DDS participant lease (4 s with config/fastdds_graph.xml) makes the plant and the
-#: controllers drop each other; they match again only at the next participant announcement
-#: (every 1 s) and the endpoint exchange that follows: after a 5 s SIGSTOP the first answers
-#: came 0.16-0.23 s after it (6 stalls; a 3 s one: 0.00-0.06 s) and 1.35 s on a loaded CI
-#: machine, where the 1 s MRAC timeout then fired. The plant logs the time ("u_ad back 0.22 s
-#: after the stall"). No controller can answer meanwhile, so it is not counted against them.
-STALL_REDISCOVERY_S = 3.0
 #: At the run's end the plant waits up to this long per publisher for every subscriber's
 #: acknowledgement (one heartbeat, 50 ms with config/fastdds_graph.xml, when nothing was lost).
 DRAIN_ACK_S = 1.0
@@ -100,14 +91,8 @@ class PlantNode(Node):
         self._state_wall = 0.0
         self._u_bl: float | None = None   # inputs stamped t_k (lock-step), None = not yet in
         self._u_ad: float | None = None
-        self._bl_seen = self._ad_seen = 0.0  # arrival of the last valid input (0: none yet)
-        # the first of an unbroken row of rejected inputs (None: the last one was valid)
-        self._bl_bad_since: float | None = None
-        self._ad_bad_since: float | None = None
-        self._last_watch = 0.0  # the watchdog's last run (a long gap: the plant stalled)
-        self.stalls = 0
-        self.stalled_s = 0.0
-        self._resumed: dict[str, float] = {}  # input -> wall time of the last stall's end
+        self._bl, self._ad = InputWatch('u_bl'), InputWatch('u_ad')  # the controllers' times
+        self._stall = StallWatch()  # gaps of the watchdog timer: the plant stalled
         self._good_bl = 0.0                # last good values (ZOH in real time, stand-in)
         self._good_ad = 0.0
         self._mrac = 'ok' if run_cfg.mrac_enabled else 'disabled'
@@ -225,11 +210,7 @@ class PlantNode(Node):
             return
         self._good_bl = value
         # A rejected answer stands in for the step, but does not show the baseline alive.
-        if valid:
-            self._bl_seen, self._bl_bad_since = time.monotonic(), None
-            self._back_after_stall('u_bl')
-        elif self._bl_bad_since is None:
-            self._bl_bad_since = time.monotonic()
+        self._back_after_stall(self._bl, valid)
         if self.realtime:
             self.latency.answered(t_ns, time.monotonic())
         if self._started and t_ns == self.t_ns and self._u_bl is None:
@@ -245,11 +226,7 @@ class PlantNode(Node):
             return
         self._good_ad = value
         # Only a valid u_ad shows the MRAC alive (an MRAC that sends only NaN is lost).
-        if valid:
-            self._ad_seen, self._ad_bad_since = time.monotonic(), None
-            self._back_after_stall('u_ad')
-        elif self._ad_bad_since is None:
-            self._ad_bad_since = time.monotonic()
+        self._back_after_stall(self._ad, valid)
         if self.realtime:
             self.latency.answered(t_ns, time.monotonic())
         if self._mrac == 'lost':
@@ -308,39 +285,33 @@ class PlantNode(Node):
         """
         Discount a gap of the watchdog timer from the controllers' waits (the plant stalled).
 
-        The timer fires every WATCHDOG_PERIOD_S; a longer gap is time in which this process did
-        not run (SIGSTOP, swap, a long pause) and so could neither send states nor take answers:
-        it does not count against any controller. A gap over STALL_REPORT_S is reported, and
-        the controllers also get STALL_REDISCOVERY_S for DDS to match them with the plant again.
+        Time in which this process did not run (SIGSTOP, swap, a long pause) does not count
+        against any controller (``cg_plant.watchdog``); a long gap is also reported.
         """
-        gap = now - self._last_watch if self._last_watch else 0.0
-        self._last_watch = now
-        lost = gap - 2 * WATCHDOG_PERIOD_S
-        if not self._started or lost <= 0.0:
+        stall = self._stall.check(now, self._started)
+        if stall is None:
             return
         # The controllers' clocks also get the rediscovery time; the re-send clock does not (a
         # re-send is what brings y_k to a controller that has just matched again).
-        grace = lost + (STALL_REDISCOVERY_S if gap >= STALL_REPORT_S else 0.0)
-        for name, extra in (('_bl_seen', grace), ('_ad_seen', grace), ('_bl_bad_since', grace),
-                            ('_ad_bad_since', grace), ('_state_wall', grace),
-                            ('_sent_wall', lost)):
-            if getattr(self, name):
-                setattr(self, name, getattr(self, name) + extra)
-        if gap >= STALL_REPORT_S:
-            self.stalls += 1
-            self.stalled_s += gap
-            self._resumed = {'u_bl': now, 'u_ad': now} if self._mrac == 'ok' else {'u_bl': now}
+        self._bl.shift(stall.grace_s)
+        self._ad.shift(stall.grace_s)
+        if self._state_wall:
+            self._state_wall += stall.grace_s
+        if self._sent_wall:
+            self._sent_wall += stall.lost_s
+        if stall.reported:
+            self._bl.resumed = now
+            self._ad.resumed = now if self._mrac == 'ok' else None
             self._report(DiagnosticStatus.WARN,
-                         f'plant stalled for {gap:.2f} s at t = {self.t_ns * 1e-9:.3f} s (its '
-                         'own process did not run: SIGSTOP, swap, a long pause); the '
+                         f'plant stalled for {stall.gap_s:.2f} s at t = {self.t_ns * 1e-9:.3f} s '
+                         '(its own process did not run: SIGSTOP, swap, a long pause); the '
                          "controllers' watchdogs do not count it")
 
-    def _back_after_stall(self, what: str) -> None:
-        """Log how long the first valid ``what`` took after a stall (DDS rediscovery)."""
-        resumed = self._resumed.pop(what, None)
-        if resumed is not None:
-            self.get_logger().info(f'{what} back {time.monotonic() - resumed:.2f} s after the '
-                                   'stall')
+    def _back_after_stall(self, watch: InputWatch, valid: bool) -> None:
+        """Note an answer; log how long the first valid one took after a stall (rediscovery)."""
+        back_s = watch.took(valid, time.monotonic())
+        if back_s is not None:
+            self.get_logger().info(f'{watch.name} back {back_s:.2f} s after the stall')
 
     @_locked
     def _watch(self) -> None:
@@ -354,10 +325,8 @@ class PlantNode(Node):
             return
         if not self._inputs_in():
             self._resend(now)
-        bl_wait, bl_why, bl_first = self._waited(now, self._bl_seen, self._bl_bad_since,
-                                                 self._u_bl is None, 'u_bl')
-        ad_wait, ad_why, ad_first = self._waited(now, self._ad_seen, self._ad_bad_since,
-                                                 self._u_ad is None, 'u_ad')
+        bl_wait, bl_why, bl_first = self._waited(now, self._bl, self._u_bl is None)
+        ad_wait, ad_why, ad_first = self._waited(now, self._ad, self._u_ad is None)
         bl_timeout = cfg.start_timeout_s if bl_first else cfg.baseline_timeout_s
         ad_timeout = cfg.start_timeout_s if ad_first else cfg.mrac_timeout_s
         if bl_wait > bl_timeout:
@@ -390,22 +359,10 @@ class PlantNode(Node):
             self._finish(EXIT_GRAPH_INCOMPLETE, f'graph incomplete after {timeout} s: still '
                          f'waiting for {sorted(gate.missing)}')
 
-    def _waited(self, now: float, seen: float, bad_since: float | None, pending: bool,
-                what: str) -> tuple[float, str, bool]:
-        """
-        Return (how long a controller has not served the loop, why, first answer still due).
-
-        Real time: since its last valid answer (or the clock's start). Lock-step: since the state
-        it has not answered yet, or since the first of an unbroken row of rejected answers (the
-        stand-ins keep the lock-step going, they do not make the controller alive).
-        """
-        if self.realtime:
-            why = f'every {what} rejected' if bad_since is not None else f'no {what}'
-            return now - max(seen, self._run_wall0), why, seen == 0.0
-        waiting = now - self._state_wall if pending else 0.0
-        rejected = now - bad_since if bad_since is not None else 0.0
-        why = f'every {what} rejected' if rejected >= waiting else f'no {what}'
-        return max(waiting, rejected), why, self.k == 0 and seen == 0.0
+    def _waited(self, now: float, watch: InputWatch, pending: bool) -> tuple[float, str, bool]:
+        """Return (how long ``watch``'s controller has not served the loop, why, first due)."""
+        return watch.waited(now, realtime=self.realtime, run_wall0=self._run_wall0,
+                            pending=pending, state_wall=self._state_wall, first_step=self.k == 0)
 
     def _resend(self, now: float) -> None:
         """Lock-step: send y_k again while its inputs are late (a restarted node needs it)."""
@@ -450,8 +407,8 @@ class PlantNode(Node):
                   ('rejected_u_ad', self.rejected['/mrac/output']),
                   ('foreign_u_bl', self.foreign['/baseline/output']),
                   ('foreign_u_ad', self.foreign['/mrac/output']),
-                  ('resends', self.resends), ('stalls', self.stalls),
-                  ('stalled_s', round(self.stalled_s, 3)), ('run_id', self.run_id),
+                  ('resends', self.resends), ('stalls', self._stall.stalls),
+                  ('stalled_s', round(self._stall.stalled_s, 3)), ('run_id', self.run_id),
                   ('other_graph', self.gate.conflict),
                   ('outside_publishers', self.gate.outsiders),
                   ('unmatched_publishers', self.unmatched.total),
