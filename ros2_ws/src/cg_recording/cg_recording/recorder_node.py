@@ -15,65 +15,21 @@
 """
 Recorder node: raw (serialized) subscriptions written to a rosbag2-compatible MCAP bag.
 
-Parameters: the fields of ``cg_recording.recorder_settings.RecorderSettings`` (descriptions,
-ranges, read-only flags; the README's table is generated from them). ``flush_period_s`` and
-``status_period_s`` can be changed while it records, the others only at start.
-
-Each message: log time = receive time on the node clock, publish time = its header / leading
-Time stamp when the type has one, else the receive time. With use_sim_time the log time is
-simulation time, as ``ros2 bag record --use-sim-time`` writes it: the newest /clock taken (the
-node clock trails the messages this node takes directly). Messages that arrive before the first
-/clock are held and logged at its time (rosbag2 does not record them at all; at most
-``queue_depth`` are held, then logged at the node clock, 0). A graph sample stamped ahead of
-that clock is logged at its stamp if the stamp continues its topic (at most
-``MAX_STAMP_JUMP_NS`` after the topic's previous logged stamp, or the clock): its /clock may be
-queued or still in flight, discovery may match /clock after the data topics, the reference
-publishes one step ahead. A stamp that jumps further (a bad or wall-clock stamp) is not
-trusted. So metadata.yaml's starting_time and duration are the simulated span of the recording.
-Subscriptions request the QoS the publishers offer (reliable unless a publisher offers best
-effort; transient local if all do), as rosbag2 does; before a publisher exists, what the graph's
-publishers offer (``cg_common.interfaces.QOS``; a transient-local request also gets the samples
-sent before discovery matched the recorder); a request a publisher cannot match (transient local
-against a volatile publisher) is replaced. The channel records the offers seen when the first
-message arrived. Once every subscription exists the node publishes a DiagnosticStatus
-``recorder`` with message ``ready`` on /diagnostics, then its counts every status period, and
-``matched:<topic>`` = the publishers each subscription has matched (at once when they change):
-the graph's publishers are volatile, so the plant starts only once the recorder has matched them
-(``cg_common.interfaces.MATCHED_KEY``).
-
-Node parameters: a node declares its parameters (its /parameter_events ``new_parameters``) while
-it starts, before discovery has matched the recorder, and /parameter_events is volatile, so those
-events are lost. When /parameter_events is recorded, the recorder therefore asks every node that
-appears on the graph for its parameters (list_parameters, then get_parameters, as ``ros2 param
-dump`` does; without blocking, re-sent after ``SNAPSHOT_RESEND_S``, given up after
-``SNAPSHOT_TIMEOUT_S``) and writes the answer on /parameter_events as that node's ParameterEvent:
-``node`` = the node, ``new_parameters`` = every parameter and its value, stamp = the recorder's
-clock. A node that leaves and comes back (a respawn) is asked again. Live changes (``ros2 param
-set``) are the nodes' own events, recorded as they come.
-
-It runs in the nodes' shared loop (``cg_common.ros_node.run``) on a SingleThreadedExecutor
-(on the EventsExecutor the lock-step graph with the recorder ran at 0.59x, docs/benchmarks.md),
-taking queued messages in batches (``take_serialized``) in its own turn of the loop (``serve``).
-SIGINT / SIGTERM: take what is still queued (``drain``), then write the summary and
-metadata.yaml (``on_shutdown``).
-
-Disk full: one line ``no space left on <bag dir> after N messages``, recording stops, the bag is
-finished with what fits (every message in a complete chunk; summary and metadata.yaml, using the
-writer's reserve file), exit code ``EXIT_DISK_FULL``.
-
-Exit codes: 0 stopped by SIGINT / SIGTERM (or ROS shutdown), bag closed; 2 bad parameters or the
-bag directory exists or cannot be made (``EXIT_BAD_PARAMETERS``); 6 disk full, also no space to
-start (``EXIT_DISK_FULL``); 7 another write error (``EXIT_WRITE_ERROR``, the bag is finished as far
-as possible).
-
-Run stand-alone: ``ros2 run cg_recording recorder --ros-args -p output_dir:=/tmp/bag``.
+Parameters: ``cg_recording.recorder_settings.RecorderSettings``. A message is logged at its
+receive time (with use_sim_time: simulation time, the newest /clock taken) and published at its
+header stamp. Subscriptions request the QoS the publishers offer, as rosbag2 does. Once every
+subscription exists a ``recorder`` status ``ready`` goes out on /diagnostics, with the publishers
+each has matched (the plant's start handshake); the nodes' parameters are recorded by
+``cg_recording.parameter_snapshots``. Exit codes: 0 stopped by SIGINT / SIGTERM, 2 bad parameters
+(``EXIT_BAD_PARAMETERS``), 6 disk full (``EXIT_DISK_FULL``), 7 another write error
+(``EXIT_WRITE_ERROR``). Details: docs/recording-and-analysis.md, "Recording".
 """
 from __future__ import annotations
 
 import importlib
-import struct
 import time
 
+from cg_common.cdr_parameter_event import parameter_event_cdr
 from cg_common.cdr_vector import read_stamp
 from cg_common.errors import ParameterError, StartError
 from cg_common.exit_codes import EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_WRITE_ERROR
@@ -82,10 +38,10 @@ from cg_common.ros_node import run, SPIN_TIMEOUT_S
 from cg_common.ros_params import SettingsParameters
 from cg_common.ros_qos import policy
 from cg_recording.bag_writer import BagDiskFullError, BagWriter, BagWriterError, OfferedQos
+from cg_recording.parameter_snapshots import ParameterSnapshots
 from cg_recording.recorder_settings import EXTRA_TOPICS, RecorderSettings
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterEvent
-from rcl_interfaces.srv import GetParameters, ListParameters
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -93,12 +49,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.subscription import Subscription
 
 __all__ = ['EXIT_BAD_PARAMETERS', 'EXIT_DISK_FULL', 'EXIT_WRITE_ERROR', 'EXTRA_TOPICS',
-           'MAX_STAMP_JUMP_NS', 'ParameterSnapshots', 'Recorder', 'SIM_STAMPED',
-           'SNAPSHOT_RESEND_S', 'SNAPSHOT_TIMEOUT_S', 'default_topics', 'main', 'message_class',
-           'parameter_event_cdr', 'take_serialized']
+           'MAX_STAMP_JUMP_NS', 'Recorder', 'SIM_STAMPED', 'default_topics', 'main',
+           'message_class', 'take_serialized']
 
 
-#: Sleep between polls when nothing was queued (s): at 21 k msg/s that is ~40 messages.
+#: Sleep between polls when nothing was queued (s): messages gather for the next batch (the
+#: rates it was chosen for: docs/benchmarks.md, "Recorder").
 IDLE_SLEEP_S = 0.002
 #: Timers, services and the sim-time clock are served at least this often (s); their periods
 #: are 0.5 s and more, and the logged times do not depend on it (see ``_write``).
@@ -110,11 +66,6 @@ SIM_STAMPED = frozenset(FIELDS) | {'/clock'}
 #: is at most this far (ns of simulated time) after its topic's previous logged stamp (or the
 #: clock); else at the clock.
 MAX_STAMP_JUMP_NS = 1_000_000_000
-#: Parameter snapshots: a request not answered after this long (s) is sent again (a fresh client
-#: can see a service before the server has matched its response reader: the answer is lost) ...
-SNAPSHOT_RESEND_S = 2.0
-#: ... and a node that has not answered after this long (s) is not asked again (logged).
-SNAPSHOT_TIMEOUT_S = 20.0
 
 
 def default_topics() -> dict[str, str]:
@@ -142,9 +93,9 @@ def take_serialized(sub: Subscription, limit: int) -> list[bytes] | None:
     """
     Take up to ``limit`` messages queued on the raw subscription ``sub``; None: cannot here.
 
-    Why not the executor: it wakes once per message (wait set, ready check, callback dispatch),
-    which caps a Python node near 5 k msg/s; taking in a loop while messages are queued is
-    several times faster (bench/bench_recorder.py measures both: docs/benchmarks.md). rclpy
+    Why not the executor: it wakes once per message (wait set, ready check, callback dispatch);
+    taking in a loop while messages are queued is faster (docs/benchmarks.md, "Recorder":
+    ``bench/bench_recorder.py --compare-take`` measures both). rclpy
     (Jazzy) has no public call that takes a message outside the executor, so this makes the
     call the executor itself makes (``Executor._take_subscription``): the C binding
     ``sub.handle.take_message(msg_type, raw)``, under ``with sub.handle`` as rclpy holds it. It
@@ -178,155 +129,6 @@ def _offered(profile) -> OfferedQos:
                           profile.liveliness_lease_duration.nanoseconds),
                       avoid_ros_namespace_conventions=bool(
                           profile.avoid_ros_namespace_conventions))
-
-
-class _Cdr:
-    """Little-endian plain CDR, alignment relative to the 4-byte encapsulation header."""
-
-    def __init__(self) -> None:
-        self.buf = bytearray(b'\x00\x01\x00\x00')
-
-    def put(self, fmt: str, *values) -> None:
-        size = struct.calcsize(fmt[-1])
-        self.buf += bytes(-(len(self.buf) - 4) % size)
-        self.buf += struct.pack('<' + fmt, *values)
-
-    def string(self, text: str) -> None:
-        data = text.encode('utf-8') + b'\x00'
-        self.put('I', len(data))
-        self.buf += data
-
-    def sequence(self, kind: str, values) -> None:
-        values = list(values)
-        self.put('I', len(values))
-        if kind == 's':
-            for v in values:
-                self.string(v)
-        elif values:
-            self.put(f'{len(values)}{kind}', *values)
-
-
-def parameter_event_cdr(event: ParameterEvent) -> bytes:
-    """
-    CDR bytes of a ParameterEvent, exact (no trailing bytes, zero padding).
-
-    rclpy's ``serialize_message`` returns Fast CDR's estimated size, with uninitialised bytes
-    after the message (rosbags refuses such a message: "CDR message size mismatch").
-    """
-    out = _Cdr()
-    out.put('iI', event.stamp.sec, event.stamp.nanosec)
-    out.string(event.node)
-    for params in (event.new_parameters, event.changed_parameters, event.deleted_parameters):
-        out.put('I', len(params))
-        for p in params:
-            v = p.value
-            out.string(p.name)
-            out.put('B', v.type)
-            out.put('?', bool(v.bool_value))
-            out.put('q', v.integer_value)
-            out.put('d', v.double_value)
-            out.string(v.string_value)
-            out.sequence('B', (b if isinstance(b, int) else b[0] for b in v.byte_array_value))
-            out.sequence('?', (bool(b) for b in v.bool_array_value))
-            out.sequence('q', (int(i) for i in v.integer_array_value))
-            out.sequence('d', (float(d) for d in v.double_array_value))
-            out.sequence('s', v.string_array_value)
-    return bytes(out.buf)
-
-
-class _Ask:
-    """One node's pending parameter snapshot: the service being called and since when."""
-
-    def __init__(self, fqn: str, now: float) -> None:
-        self.fqn = fqn
-        self.started = now
-        self.sent = 0.0
-        self.client = None
-        self.future = None
-        self.names: list[str] | None = None  # known once list_parameters answered
-
-
-class ParameterSnapshots:
-    """
-    Ask each node that appears on the graph for its parameters (see the module docstring).
-
-    ``poll`` (the recorder's discovery timer) never blocks: it starts, re-sends and finishes
-    the service calls; each complete answer goes to ``write(event)`` as a ParameterEvent.
-    """
-
-    def __init__(self, node: Node, write) -> None:
-        self._node = node
-        self._write = write
-        self._present: set[str] = set()
-        self._asks: dict[str, _Ask] = {}
-        self.written = 0
-
-    def poll(self) -> None:
-        """Ask new nodes (or nodes back again); advance the pending calls."""
-        me = self._node.get_fully_qualified_name()
-        present = {(ns.rstrip('/') + '/' + name) for name, ns in
-                   self._node.get_node_names_and_namespaces() if not name.startswith('_')}
-        present.discard(me)
-        now = time.monotonic()
-        for fqn in sorted(present - self._present):
-            self._drop(fqn)
-            self._asks[fqn] = _Ask(fqn, now)
-        self._present = present
-        for ask in list(self._asks.values()):
-            self._advance(ask, now)
-
-    def _advance(self, ask: _Ask, now: float) -> None:
-        if ask.future is not None and ask.future.done():
-            response = ask.future.result()
-            self._node.destroy_client(ask.client)
-            ask.client = ask.future = None
-            if ask.names is None:
-                ask.names = list(response.result.names)
-            else:
-                self._finish(ask, list(response.values))
-                return
-        if now - ask.started > SNAPSHOT_TIMEOUT_S:
-            self._node.get_logger().warning(
-                f'{ask.fqn} did not answer for its parameters within {SNAPSHOT_TIMEOUT_S:g} s: '
-                'its start-up values are not in the bag')
-            self._drop(ask.fqn)
-            return
-        if ask.client is None:
-            srv, name = ((ListParameters, 'list_parameters') if ask.names is None
-                         else (GetParameters, 'get_parameters'))
-            ask.client = self._node.create_client(srv, f'{ask.fqn}/{name}')
-        if ask.future is not None and now - ask.sent < SNAPSHOT_RESEND_S:
-            return
-        if not ask.client.service_is_ready():
-            return
-        if ask.future is not None:
-            ask.client.remove_pending_request(ask.future)
-        request = (ListParameters.Request() if ask.names is None
-                   else GetParameters.Request(names=ask.names))
-        ask.future, ask.sent = ask.client.call_async(request), now
-
-    def _finish(self, ask: _Ask, values: list) -> None:
-        del self._asks[ask.fqn]
-        if len(values) != len(ask.names):
-            self._node.get_logger().warning(
-                f'{ask.fqn} answered {len(values)} values for {len(ask.names)} parameters: '
-                'not recorded')
-            return
-        event = ParameterEvent(node=ask.fqn, new_parameters=[
-            ParameterMsg(name=n, value=v) for n, v in zip(ask.names, values)])
-        event.stamp = self._node.get_clock().now().to_msg()
-        self._write(event)
-        self.written += 1
-
-    def _drop(self, fqn: str) -> None:
-        ask = self._asks.pop(fqn, None)
-        if ask is not None and ask.client is not None:
-            self._node.destroy_client(ask.client)
-
-    def close(self) -> None:
-        """Forget the calls still pending (the recorder is stopping)."""
-        for fqn in list(self._asks):
-            self._drop(fqn)
 
 
 class Recorder(Node):
@@ -541,9 +343,8 @@ class Recorder(Node):
         directly: the newest /clock taken here is "now". A graph sample stamped ahead of it is
         logged at its stamp if the stamp continues its topic: at most ``MAX_STAMP_JUMP_NS``
         after the topic's previous logged stamp or "now" (its /clock is queued or in flight, or
-        /clock was matched late); else at "now" (a bad stamp, a wall-clock stamp). (Taking the
-        queued /clock here, inside another subscription's take, stalled the /clock and
-        /plant/state subscriptions for the rest of a graph run in 2 of 6 runs: not done.)
+        /clock was matched late); else at "now" (a bad stamp, a wall-clock stamp). The queued
+        /clock is not taken from here (docs/recording-and-analysis.md, "Recording").
         """
         if topic == '/clock' and stamp is not None:
             self._sim_now = max(self._sim_now, stamp)
@@ -617,8 +418,8 @@ class Recorder(Node):
         """
         Take what is queued on every subscription; return how many were written.
 
-        The executor wakes once per message, which caps a Python node near 5 k msg/s; taking in
-        a loop while messages keep coming is several times faster.
+        The executor wakes once per message; taking in a loop while messages keep coming is
+        faster (``take_serialized``).
         """
         t0 = time.perf_counter()
         # /clock first: a sample's messages follow its /clock, so their log time is not older
