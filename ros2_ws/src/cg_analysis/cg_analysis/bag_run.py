@@ -15,36 +15,13 @@
 """
 A recorded graph bag as run data: the simulator's ``SimResult`` plus the bag's facts.
 
-``read_bag(path)`` accepts a bag directory (with or without metadata.yaml) or a bare ``.mcap``
-file, reads the MCAP linearly (``cg_recording.bag_reader.iter_mcap``: a file cut by SIGKILL is read
-up to its last complete chunk) and returns a ``BagRun``: the ``SimResult`` built from the graph's
-topics (one row per plant step, aligned on the header stamps t_k), the bag's facts (``BagInfo``:
-closed cleanly or not, messages per topic, missing samples) and the nodes' parameters (from
-/parameter_events: the nodes' own events and the recorder's snapshot of each node, see
-``recorder_node``): ``BagRun.params`` the newest value of each, ``BagRun.parameter_history`` every
-value in log-time order (``ParameterRecord``: declared = a node's declaration or the recorder's
-snapshot, else a live change).
-
-Only the samples of the bag's own run are kept (``cg_recording.bag_reader.GraphSamples``, as the
-nodes judge them): its run id is the ``header.frame_id`` of the first /plant/state message that
-is a graph state with a run id, and a sample on any graph topic whose frame_id differs (another
-graph on the same ROS domain, a ``ros2 topic pub``) is left out, counted in
-``BagRun.foreign_samples`` and named in one notice; a sample of the run that is not its topic's
-named vector (other field names, 20 MB) is left out too, counted in ``BagRun.undecodable_samples``
-with one notice (its text capped). Bags recorded before run ids existed have an empty frame_id:
-every sample is kept. The
-/plant/applied ``mrac_ok`` flag of every row is in ``BagRun.mrac_ok`` (MRAC fallback intervals).
-
-Bags recorded before /mrac/output carried ``gain_z``, ``gain_r``, ``dead_zone`` have ``gamma_z``,
-``gamma_r``, ``epsilon`` in their places (``LEGACY_FIELDS``): the paper law's settings, whatever
-the law. They are read with a notice: ``epsilon`` is the dead zone when the law was un-normalised
-(paper, alpha_only, integral) or the bag does not say; for a normalised law the dead zone it
-applied (epsilon_n m, m per sample) is not in the bag, and ``dead_zone`` is NaN (no line drawn).
-
-The graph's JointState named vectors are decoded by ``cg_common.cdr_vector.PositionReader``, the
-nodes' own CDR reader with a fast path for a topic's repeated layout (~10x faster than a generic
-decoder, which matters at 10^6 messages per run); the tests check it against rosbags and
-mcap_ros2 on every message. A bag that cannot be read raises ``BagError`` naming the file.
+``read_bag(path)`` takes a bag directory or a bare ``.mcap`` (a file cut by SIGKILL is read up to
+its last complete chunk) and returns a ``BagRun``: the ``SimResult`` of the graph's topics (one
+row per plant step, aligned on the stamps t_k), the ``BagInfo``, the nodes' parameters from
+/parameter_events (``params``, ``parameter_history``) and the /plant/applied ``mrac_ok`` flags.
+Only the samples of the bag's own run are kept (``GraphSamples``); the others are counted.
+A bag that cannot be read raises ``BagError`` naming the file. What is kept, left out and read
+from older bags: docs/recording-and-analysis.md, "Reading a bag".
 """
 from __future__ import annotations
 

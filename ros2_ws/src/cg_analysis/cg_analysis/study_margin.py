@@ -15,55 +15,13 @@
 """
 Time-delay margin of a law and tuning: the largest input delay at which the loop stays stable.
 
-A run (square-wave command of amplitude a, statistics per half period, ``study_kernel``) is
-*stable* at the plant input delay it was given when all of these hold (``delay_verdict``):
-
-1. **bounded**: not frozen by the kernel (|x| or |u| beyond 1e3) and max |alpha| <=
-   ``bound_rel`` a (the study's ``unstable`` class on alpha);
-2. **no growing or sustained oscillation**, of alpha - r and of u alike: in every half period
-   of the last quarter of the run, P4, the peak-to-peak over the last quarter of the half
-   period, is <= ``floor`` a (settled) or <= ``decay`` P3, P3 that of the quarter before: the
-   oscillation an edge excited dies out within the half period; a growing or sustained one,
-   and a limit cycle, have P4 >= P3.
-
-It is *settled* (non-oscillatory) when it is stable and, in every half period of the last
-quarter of the run, P4 of alpha - r and of u is <= ``floor`` a: what an edge excites has died
-out 2.5 s (at T = 20 s) before the next edge. A stable loop close to its margin rings long after
-each edge (baseline only at 188 ms: P4 3 a; the paper law at gamma 1000 behind ADMIRE's servo at
-23 ms: u rings at +/-0.3 rad through every half period), which a flight-control engineer would
-not fly; the settled margin is the largest delay without that.
-
-The study's bound max |u| <= 10 a is not part of the test: the high-gain law's command spikes
-at each edge of the square wave, already 9.8 a without delay at gamma 1000 behind ADMIRE's servo,
-so that bound would measure the size of those spikes, not whether the loop is stable; u enters
-through test 2 (and the largest |u| is reported with every verdict).
-
-The oscillation is judged within each half period, not from one period to the next: close to
-the margin a stable, lightly damped loop needs many periods to reach its periodic response, and
-its late peak-to-peak meanwhile changes from period to period (baseline only, dt 5 ms, 187.2 ms
-delay: 2.7 a to 3.5 a between the last two quarters of a 100 s run, while the exact sampled
-closed loop's spectral radius is below 1 up to 187.78 ms).
-
-Both margins are searched per configuration by bisection in the batched kernel, generalised to
-``points`` delays per round (``points = 1`` is plain bisection; all configurations and points of
-a round are one ``run_batch``): each bracket [lo, hi] holds the largest delay found stable
-(settled) below the smallest found not, and shrinks by a factor points + 1 per round until
-hi - lo <= ``tol_s``. The search assumes one change from stable to unstable (settled to not);
-a stable (settled) delay above ``hi`` is reported (``MarginResult.note``). The adaptive loops
-are not monotone at the millisecond scale (a 1 ms scan of the paper law at gamma 1000 behind
-ADMIRE's servo: stable to 19 ms, unstable from 20 ms but stable again at 23.44 ms), so the
-study's default is ``points`` = 29: the first round samples the whole range densely (every
-10 ms of 0-300 ms), the second the first failing interval every 1/3 ms; in the batched kernel
-the per-sample cost hardly grows with the batch (183 runs of 200 s: 25 s here).
-
-A linear loop whose free oscillation at its crossover decays as e^{sigma t} is found stable
-while e^{sigma T / 8} <= decay (T the command period): at ``decay`` 0.95 and T = 20 s that is
-sigma <= -0.02 /s, a hair inside the classical delay margin phase margin / crossover frequency
-(the test checks both against the baseline alone).
-
-``linear_delay_margin`` gives that classical number for a fixed-gain loop (the baseline, or
-the baseline plus an MRAC law's gains frozen where a run without delay left them), from the
-sampled loop's frequency response: DM = min over crossovers of phase margin / crossover.
+``delay_verdict`` classifies one run (square wave of amplitude a, ``study_kernel``) as stable
+(bounded, and in every half period of the last quarter the oscillation of alpha - r and of u dies
+out: P4 <= ``floor`` a or P4 <= ``decay`` P3) and settled (P4 <= ``floor`` a throughout).
+``search_margins`` brackets both margins per configuration by bisection generalised to ``points``
+delays per round, in one ``run_batch`` a round. ``linear_delay_margin`` is the classical
+DM = min over crossovers of phase margin / crossover of a fixed-gain sampled loop.
+Why these tests, and the figures: docs/robustness-study.md, "The margin test".
 """
 from __future__ import annotations
 

@@ -15,39 +15,14 @@
 r"""
 Elevator servo and input delay between the command and the airframe, discretised exactly.
 
-Signal path of one sample: command u_k (after the position limits) -> pure delay tau ->
-first-order servo delta_dot = omega (u(t - tau) - delta) with a rate limit -> deflection delta
--> airframe x_dot = A x + B delta. Without the servo, delta = u(t - tau).
-
-**Delay.** tau = (D + f) dt with D = floor(tau / dt) whole samples and 0 <= f < 1. Over
-[t_k, t_k + dt] the delayed command is u_{k-D-1} for the first f dt and u_{k-D} for the rest, so
-for the state xi (x, and delta when the servo is on) of dynamics (M, N):
-
-    xi_{k+1} = Phi xi_k + G_cur u_{k-D} + G_prev u_{k-D-1},
-    Phi = e^{M dt},  G_cur = int_0^{(1-f) dt} e^{M s} ds N,
-    G_prev = e^{M (1-f) dt} int_0^{f dt} e^{M s} ds N,
-
-exact for a piecewise-constant (zero-order-held) command: the split of the delayed input over
-two samples of Franklin, Powell & Workman, *Digital Control of Dynamic Systems* (3rd ed.,
-ch. 4: systems with delay, the modified z-transform) and Astrom & Wittenmark,
-*Computer-Controlled Systems* (ch. 2: sampling a system with time delay). For f = 0, G_prev = 0
-and the delay is a FIFO of D past commands (exact). The commands before t = 0 are 0 (trim).
-
-**Servo.** M = [[A, B], [0, -omega]], N = [0, 0, omega]: the linear servo is inside the exact
-discretisation above. Its rate limit R acts per sample: when the linear update would move delta
-by more than R dt in one sample, delta instead ramps at exactly +/-R over that sample and the
-airframe gets the exact response to that ramp, x_{k+1} = Ad x_k + Bd delta_k + B_ramp step
-(step = +/-R dt; Ad, Bd the airframe's ZOH, B_ramp = int_0^dt e^{A (dt - t)} B t / dt dt, the
-first-order-hold integral). Only the instant the limit engages or releases is resolved to the
-sample (the continuous servo releases when omega |u - delta| = R, this one when
-|u - delta| (1 - e^{-omega dt}) = R dt, a relative difference of omega dt / 2).
-
-The position limit is applied to the command, before the delay: a first-order servo fed a
-command within +/-L never leaves +/-L, so that bounds the deflection too.
-
-``chain_row`` packs the matrices of one (c.g. position, servo, f) into one row of floats and
-``chain_step`` advances the state with it, element-wise: the plant (``PitchPlant``) calls it on
-floats and the batched study kernel on arrays of scenarios, the same arithmetic.
+Signal path: command u_k (after the position limits) -> pure delay tau = (D + f) dt -> first-order
+servo with a rate limit -> deflection delta -> airframe. A fractional delay is the exact
+zero-order-hold split of the delayed command over two samples:
+xi_{k+1} = Phi xi_k + G_cur u_{k-D} + G_prev u_{k-D-1}; the servo is inside the same
+discretisation and its rate limit acts per sample (an exact ramp response).
+``chain_row`` packs the matrices of one (c.g. position, servo, f) into a row of floats and
+``chain_step`` advances the state with it, element-wise: ``PitchPlant`` on floats, the study
+kernel on arrays. The equations and references: docs/robustness-study.md, "The elevator path".
 """
 from __future__ import annotations
 
