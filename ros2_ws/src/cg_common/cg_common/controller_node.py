@@ -15,24 +15,20 @@
 """
 The shared shape of the controller nodes: pair y_k with r_k, step, publish, report health.
 
-``ControllerNode`` subscribes /plant/state and /reference, pairs them by stamp
-(``SamplePairing``), calls ``compute(t_ns, y, r)`` once per sample (the subclass calls its pure
-step function there and publishes) and publishes its status on /diagnostics.
+A subclass (``BaselineNode``, ``MracNode``) implements ``compute(t_ns, y, r)`` (its pure step
+function, then ``publish_output``) and, if its law has state, ``on_new_run``. It inherits
+(docs/faults.md):
 
-What enters the loop (docs/faults.md):
-
-- only samples of this node's run (``RunSource``: the run id in header.frame_id); others are
-  foreign, counted and ignored. A new plant run (stamp 0 again, or with an adopted run id a new
-  id at stamp 0) re-synchronises: ``on_new_run`` resets the law to its initial state;
-- a state stamp is checked against what can come next (``SamplePairing.check_state``): stale,
-  duplicate and far-ahead stamps change nothing;
-- a malformed state of this run with a good stamp is rejected and counted, and the last good
-  value stands in for it, so the lock-step goes on; a malformed message with a bad stamp or
-  from another run is only counted;
-- with ``external_reference`` r is the newest /reference value of any publisher (held).
-
-/diagnostics goes to WARN while samples are being dropped or rejected (in the last period) and to
-ERROR when states arrive but none could be used.
+- run-id checks: only samples of this node's run (``RunSource``: the run id in header.frame_id)
+  enter the loop, others are counted as foreign; a new plant run re-synchronises and calls
+  ``on_new_run``; stale, duplicate and far-ahead state stamps change nothing (``SamplePairing``);
+- the early-reference queue: r samples that arrive before their run's first state are kept
+  (``_EARLY_REFERENCES``) and paired once the run is adopted;
+- re-sent answers: a state the plant sends again (a lost answer) gets the same bytes again;
+- stand-in values: a malformed state of this run is rejected and counted, and the last good
+  state stands in, so the lock-step goes on; with ``external_reference`` the newest r is held;
+- the /diagnostics status: WARN while samples are dropped or rejected, ERROR when states arrive
+  but none could be used (``status_values`` adds the subclass's key/values).
 """
 from __future__ import annotations
 
