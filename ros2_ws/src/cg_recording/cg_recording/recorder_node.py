@@ -23,6 +23,7 @@ each has matched (the plant's start handshake); the nodes' parameters are record
 ``cg_recording.parameter_snapshots``. Exit codes: 0 stopped by SIGINT / SIGTERM, 2 bad parameters
 (``EXIT_BAD_PARAMETERS``), 6 disk full (``EXIT_DISK_FULL``), 7 another write error
 (``EXIT_WRITE_ERROR``). Details: docs/recording-and-analysis.md, "Recording".
+Over 400 lines: subscriptions, QoS following, sim-time log times and closing share one writer.
 """
 from __future__ import annotations
 
