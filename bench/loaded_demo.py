@@ -22,7 +22,7 @@ import subprocess
 import sys
 import tempfile
 
-from cg_recording.replay_node import without_writer_profiles
+from cg_recording.fastdds_profile import without_writer_profiles
 
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'config' / 'fastdds_graph.xml'

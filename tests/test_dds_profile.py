@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from cg_recording.replay_node import _fastdds_profile
+from cg_recording.fastdds_profile import fastdds_profile as _fastdds_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 GRAPH_PROFILE = ROOT / 'ros2_ws' / 'src' / 'cg_bringup' / 'config' / 'fastdds_graph.xml'

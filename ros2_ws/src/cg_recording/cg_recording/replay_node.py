@@ -15,71 +15,35 @@
 """
 Replay a bag: republish its recorded (serialized) messages, timed or in lock-step with a consumer.
 
-Usage::
-
-    replay BAG [--rate R] [--topics T [T ...]] [--clock HZ] [--wait-subscribers N]
-           [--wait-timeout-s S] [--ack-every N] [--lockstep TOPIC] [--lockstep-timeout-s S]
-           [--ros-args ...]
-
-The pip path has no ``ros2 bag play``; this is its small counterpart. The recorded bytes go out
-unchanged (header.frame_id included), with the QoS the original publishers offered (the channel's
-``offered_qos_profiles``); the graph's per-step topics also offer the graph's liveliness lease
-(``cg_common.interfaces.GRAPH_LEASE_S``), as the graph's nodes do, so that graph nodes take them.
-``--topics`` selects topics; ``--clock HZ`` publishes /clock with the playback time at HZ (the
-recorded /clock is then left out); ``--wait-subscribers N`` holds playback until every replayed
-topic has N subscribers (``--wait-timeout-s``, default 30 s).
-
-Timed (default): messages go out in log-time order, spaced as recorded divided by ``--rate``
-(``--rate 0``: as fast as possible). Flow control: after every ``--ack-every`` messages of a topic
-(default 100, below the subscribers' queue depth of 1000) the replay waits until every subscriber
-has acknowledged them, so it never has more than that many unacknowledged messages in flight and
-loses none in transport. An acknowledgement means "in the subscriber's queue", not "processed":
-a subscriber slower than the replay can still drop samples from its own queue (it reports gaps
-in the stamps); to pace on the consumer itself use lock-step.
-
-Lock-step (``--lockstep TOPIC``): the selected topics' messages are grouped by header.stamp into
-samples; sample k+1 is published only once a message on TOPIC stamped t_k (the consumer's
-answer to sample k) has arrived, so a consumer never falls behind and a changed law is re-run on
-the recorded data exactly, as fast as the consumer goes. A stamp that lacks one of the selected
-topics is published without waiting (a controller answers only complete samples). Without
-``--rate`` there is no time pacing; a missing answer within ``--lockstep-timeout-s`` (default 10 s)
-is an error. At the end the replay prints how many messages it sent per topic.
-
-Exit codes: 0 replayed (also after Ctrl-C); 2 bad input (option, bag, topic); 3 no subscriber /
-no lock-step consumer within ``--wait-timeout-s``; 4 lock-step: no answer within
-``--lockstep-timeout-s``.
-
-Main use: feed a recorded /plant/state and /reference into a fresh MRAC node with other gains and
-record its /mrac/output, to see offline what a tuning would have done::
-
-    mrac_node --ros-args --params-file params.yaml -p gamma_z:=50.0 &
-    recorder --ros-args -p output_dir:=retuned -p "topics:=['/mrac/output']" &
-    replay run_bag --topics /plant/state /reference --lockstep /mrac/output
+``replay BAG [--rate R] [--topics T ...] [--clock HZ] [--lockstep TOPIC] ...`` (``--help``): the
+recorded bytes go out unchanged, with the QoS the original publishers offered. Timed: in log-time
+order, spaced as recorded / ``--rate``, waiting for every subscriber's acknowledgement after each
+``--ack-every`` messages of a topic. Lock-step: sample k+1 (the messages stamped t_{k+1}) goes out
+once the consumer's answer on TOPIC stamped t_k is in. Exit codes: 0 replayed (also after
+Ctrl-C); 2 bad input (option, bag, topic); 3 no subscriber / no lock-step consumer within
+``--wait-timeout-s``; 4 lock-step: no answer within ``--lockstep-timeout-s``.
+Details and the main use (a changed law re-run on a recording): docs/recording-and-analysis.md.
+Over 400 lines: the player (the ROS side), ``replay()`` and the command line are one executable.
 """
 from __future__ import annotations
 
 import argparse
 from collections import deque
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 import math
-import os
 from pathlib import Path
-import re
 import signal
 import sys
-import tempfile
 import time
-from typing import Iterator
 
 from cg_common.cdr_vector import read_stamp
-from cg_common.install_paths import find_share_file
-from cg_common.interfaces import ADMITTED_TOPICS, FIELDS, GRAPH_LEASE_S
+from cg_common.interfaces import ADMITTED_TOPICS, GRAPH_LEASE_S
 from cg_common.ros_node import graph_dds_defaults
 from cg_common.ros_qos import qos_profile
-from cg_recording.bag_reader import BagError, BagInfo, find_mcap, GraphSamples, iter_mcap
-from cg_recording.msg_definition import has_leading_stamp
+from cg_recording.bag_reader import BagError
+from cg_recording.fastdds_profile import fast_acknowledgements
 from cg_recording.recorder_node import message_class
+from cg_recording.replay_bag import load_bag, Replay, samples_by_stamp
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -89,7 +53,7 @@ from rosgraph_msgs.msg import Clock
 import yaml
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_NO_ANSWER', 'EXIT_NO_SUBSCRIBER', 'Replay', 'ReplayResult',
-           'load_bag', 'main', 'offered_profile', 'replay', 'without_writer_profiles']
+           'load_bag', 'main', 'offered_profile', 'replay']
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_SUBSCRIBER = 3
@@ -99,37 +63,6 @@ SUBSCRIBER_DEPTH = 1000
 DEFAULT_ACK_EVERY = 100
 #: Longest wait for one acknowledgement round before the replay warns and goes on (s).
 ACK_TIMEOUT_S = 5.0
-#: Fast DDS writer heartbeat of the replay's own publishers: an acknowledgement round takes
-#: ~1 heartbeat (default 3 s, which would make acknowledgement-paced replay crawl).
-_WRITER_PROFILE = """  <data_writer profile_name="cg_bringup_replay" is_default_profile="true">
-    <qos>
-      <publishMode><kind>SYNCHRONOUS</kind></publishMode>
-      <data_sharing><kind>OFF</kind></data_sharing>
-    </qos>
-    <times>
-      <heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod>
-    </times>
-    <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
-  </data_writer>
-"""
-_EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8"?>\n'
-                   '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
-                   '</profiles>\n')
-
-
-def without_writer_profiles(text: str) -> str:
-    """Return a Fast DDS profile document (XML text) with its data_writer profiles removed."""
-    return re.sub(r'[ \t]*<data_writer\b.*?</data_writer>\s*', '', text, flags=re.DOTALL)
-
-
-def _fastdds_profile() -> str:
-    """Return the graph's Fast DDS profile (config/fastdds_graph.xml), writer profile swapped."""
-    graph = find_share_file('cg_bringup', 'config/fastdds_graph.xml')
-    text = graph.read_text(encoding='utf-8') if graph is not None else _EMPTY_PROFILES
-    return without_writer_profiles(text).replace('</profiles>', _WRITER_PROFILE + '</profiles>')
-
-
-_PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
 class ReplayError(RuntimeError):
@@ -168,17 +101,6 @@ class ReplayResult:
         return text + (' (interrupted)' if self.interrupted else '')
 
 
-@dataclass
-class Replay:
-    """The replayable content of a bag: channels, the chosen topics' messages, reader notices."""
-
-    mcap_path: Path
-    types: dict[str, str]
-    qos: dict[str, str]
-    messages: list[tuple[str, int, bytes]]
-    notices: list[str]
-
-
 def offered_profile(qos_yaml: str, lease_s: float | None = None) -> QoSProfile:
     """
     Return the publisher QoS for a channel's ``offered_qos_profiles`` (and liveliness lease).
@@ -201,92 +123,6 @@ def offered_profile(qos_yaml: str, lease_s: float | None = None) -> QoSProfile:
     return qos_profile(rel, dur, depth, lease_s=lease_s)
 
 
-def load_bag(bag: Path, topics: list[str] | None = None, *, drop_clock: bool = False,
-             stamped: bool = False) -> Replay:
-    """
-    Read the messages to replay, all of them before anything is published.
-
-    A corrupt or foreign file is a ``BagError`` (nothing was sent); a file cut by SIGKILL is
-    replayed up to its last complete chunk, with a notice. ``stamped``: every chosen topic must
-    start with a Header or a builtin_interfaces/Time (lock-step groups by that stamp).
-
-    On the graph's per-step topics only the run's own samples are replayed, as the nodes would
-    take them (``bag_reader.GraphSamples``): another run's or a neighbour's samples and ones that
-    are not their topic's named vector are left out, counted in one notice each.
-    """
-    mcap_path = find_mcap(bag)
-    info = BagInfo(path=Path(bag), mcap_path=mcap_path, closed_cleanly=False)
-    wanted = set(topics) if topics else None
-    messages = []
-    samples = GraphSamples(FIELDS)
-    frames: list[bytes | None] = []  # per message: its frame_id on a graph topic, else None
-    try:
-        for channel, log_time, data in iter_mcap(mcap_path, info):
-            if (wanted is None or channel.topic in wanted) and not (
-                    drop_clock and channel.topic == '/clock'):
-                frame = None
-                if channel.topic in FIELDS:
-                    got = samples.read(channel.topic, data)
-                    if got is None:
-                        continue  # undecodable: counted by ``samples``
-                    frame = got[0]
-                messages.append((channel.topic, log_time, bytes(data)))
-                frames.append(frame)
-    except OSError as err:
-        raise BagError(f'{mcap_path}: cannot read ({err.strerror or err})') from err
-    messages = [m for m, frame in zip(messages, frames) if frame is None or samples.own(frame)]
-    info.notices.extend(samples.notices(mcap_path.name))
-    channels = info.channels
-    chosen = set(wanted) if wanted is not None else set(channels)
-    if drop_clock:
-        chosen.discard('/clock')
-    unknown = sorted(chosen - set(channels))
-    if unknown:
-        raise BagError(f'{mcap_path}: no topic(s) {unknown} in the bag; it has '
-                       f'{sorted(channels)}')
-    if not chosen:
-        raise BagError(f'{mcap_path}: no topics to replay')
-    if stamped:
-        unstamped = sorted(t for t in chosen if not has_leading_stamp(channels[t].schema_text))
-        if unstamped:
-            raise BagError(f'{mcap_path}: --lockstep groups messages by header.stamp; '
-                           f'{unstamped} have no leading Header / Time')
-    return Replay(mcap_path, {t: channels[t].type_name for t in sorted(chosen)},
-                  {t: channels[t].metadata.get('offered_qos_profiles', '') for t in chosen},
-                  messages, list(info.notices))
-
-
-@contextmanager
-def _fast_acknowledgements() -> Iterator[None]:
-    """
-    Give this process's Fast DDS writers a 2 ms heartbeat while its ROS context is created.
-
-    Only when no Fast DDS profile file is set by the user (the graph's own,
-    config/fastdds_graph.xml, may be: its participant lease is kept) and the RMW is Fast DDS;
-    the environment is restored right after (child processes and later nodes are not affected).
-    """
-    rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    users = [os.environ[v] for v in _PROFILE_VARS
-             if os.environ.get(v) and os.path.basename(os.environ[v]) != 'fastdds_graph.xml']
-    if users or not rmw.startswith('rmw_fastrtps'):
-        yield
-        return
-    saved = {v: os.environ.get(v) for v in _PROFILE_VARS}
-    fd, path = tempfile.mkstemp(prefix='cg_replay_fastdds_', suffix='.xml')
-    try:
-        with os.fdopen(fd, 'w') as handle:
-            handle.write(_fastdds_profile())
-        os.environ.update({v: path for v in _PROFILE_VARS})
-        yield
-    finally:
-        for var, value in saved.items():
-            if value is None:
-                os.environ.pop(var, None)
-            else:
-                os.environ[var] = value
-        os.unlink(path)
-
-
 class _Stop:
     """SIGINT / SIGTERM set this flag; the replay loops check it between messages."""
 
@@ -298,14 +134,6 @@ class _Stop:
 
     def __bool__(self) -> bool:
         return self.signum is not None
-
-
-def _samples(messages: list[tuple[str, int, bytes]]) -> list[tuple[int, list[tuple[str, bytes]]]]:
-    """Group messages by their leading stamp (ns), in stamp order; file order within a stamp."""
-    by_stamp: dict[int, list[tuple[str, bytes]]] = {}
-    for topic, _, data in messages:
-        by_stamp.setdefault(read_stamp(data) or 0, []).append((topic, data))
-    return sorted(by_stamp.items())
 
 
 class _Player:
@@ -437,7 +265,7 @@ class _Player:
         ``ahead`` > 1: up to that many complete samples may wait for their answers (the consumer's
         queue never holds more); 1 is strict lock-step.
         """
-        samples = _samples(self.content.messages)
+        samples = samples_by_stamp(self.content.messages)
         selected = set(self.pubs)
         waiting: deque[tuple[int, int]] = deque()  # (stamp, sample index) sent, not answered
         wall0 = time.monotonic()
@@ -517,7 +345,7 @@ def replay(bag: Path, *, rate: float | None = None, topics: list[str] | None = N
     player = None
     wall0 = time.monotonic()
     try:
-        with _fast_acknowledgements():
+        with fast_acknowledgements():
             graph_dds_defaults()
             try:
                 rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
