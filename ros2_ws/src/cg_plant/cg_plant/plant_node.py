@@ -210,7 +210,7 @@ class PlantNode(Node):
             return
         self._good_bl = value
         # A rejected answer stands in for the step, but does not show the baseline alive.
-        self._back_after_stall(self._bl, valid)
+        self._answered(self._bl, valid)
         if self.realtime:
             self.latency.answered(t_ns, time.monotonic())
         if self._started and t_ns == self.t_ns and self._u_bl is None:
@@ -226,7 +226,7 @@ class PlantNode(Node):
             return
         self._good_ad = value
         # Only a valid u_ad shows the MRAC alive (an MRAC that sends only NaN is lost).
-        self._back_after_stall(self._ad, valid)
+        self._answered(self._ad, valid)
         if self.realtime:
             self.latency.answered(t_ns, time.monotonic())
         if self._mrac == 'lost':
@@ -307,8 +307,8 @@ class PlantNode(Node):
                          '(its own process did not run: SIGSTOP, swap, a long pause); the '
                          "controllers' watchdogs do not count it")
 
-    def _back_after_stall(self, watch: InputWatch, valid: bool) -> None:
-        """Note an answer; log how long the first valid one took after a stall (rediscovery)."""
+    def _answered(self, watch: InputWatch, valid: bool) -> None:
+        """Note an answer of this run; log how long the first valid one took after a stall."""
         back_s = watch.took(valid, time.monotonic())
         if back_s is not None:
             self.get_logger().info(f'{watch.name} back {back_s:.2f} s after the stall')
