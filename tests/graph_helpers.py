@@ -8,6 +8,8 @@ parameter file and always kills what is left; ``Probe`` is an rclpy node in the 
 k_i) retunes at given steps (the reference a live retune is checked against). ``Supervised``
 runs the ``supervisor`` executable as a user does (its stderr in a file, the pids of what it
 started), and ``bag_columns`` reads a recorded topic back with an independent reader (mcap_ros2).
+
+Over 400 lines: one toolbox of the graph tests: node processes, probe, bags.
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ import sys
 import textwrap
 import xml.etree.ElementTree as ET
 
-from cg_recording.replay_node import _fastdds_profile
+from cg_recording.fastdds_profile import fastdds_profile as _fastdds_profile
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,6 +10,8 @@ NODES and RECORDER, and generated from it); the tests service runs colcon test o
 package and fails when a test fails. The Dockerfile's build steps are the commands
 docs/ros-install.md documents; the package.xml keys are ones checked to resolve in rosdep; the
 pip-only subset of requirements.txt is what a ROS install needs.
+
+Over 400 lines: one file per delivery path: the Docker image and compose file.
 """
 from __future__ import annotations
 

@@ -55,6 +55,8 @@ Every command: a path argument into the clone (``docker/...``, ``bench/...``, ``
 exists, and no absolute path points into another checkout of this repository (it does not
 exist on a fresh clone). A command word that is none of the above
 fails the test: a doc that names an executable or file that does not exist is caught.
+
+Over 400 lines: one harness: every documented command, resolved or run.
 """
 from __future__ import annotations
 

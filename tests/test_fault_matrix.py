@@ -14,6 +14,8 @@ that must not touch it is compared with the in-process simulator, exactly.
 5. restarting only the plant: the controllers start the new run over.
 (6: tests/test_node_signals.py; 7: tests/test_reindex.py and the recorder test below; 8:
 tests/test_recorder_disk_full.py.)
+
+Over 400 lines: one test per row of the fault matrix of docs/faults.md.
 """
 from __future__ import annotations
 

@@ -14,6 +14,8 @@ domain of its own (``--domain auto``), so both meet the same load of this shared
    the node and a live set;
 4. a plant stopped (SIGSTOP) for 5 s and 3 s blames no controller;
 5. a stray message and a 20 MB one in a recorded bag: analyse and replay read the rest.
+
+Over 400 lines: one row per hostile input of docs/faults.md.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """
 The layout docs/design.md states: one direction of dependencies, declared, balanced.
 
-Also: no module above ``MAX_LINES`` without its reason in ``OVERSIZE``; a package's tests import
+Also: no module above ``MAX_LINES`` without its reason in its docstring; a package's tests import
 only what its package.xml declares; bench/ does not import from tests/; one tmpfs helper.
 """
 from __future__ import annotations
@@ -137,34 +137,8 @@ def test_no_module_names_a_higher_packages_module_in_a_string(pkg):
 ROOT = SRC.parents[1]
 #: Lines a module may have before it needs a reason to be kept whole.
 MAX_LINES = 400
-#: The modules above ``MAX_LINES``, each with why it is one module. A module that shrinks below
-#: the limit must leave the list (the test says so), so the list is always the current one.
-OVERSIZE: dict[str, str] = {
-    'ros2_ws/src/cg_common/cg_common/cdr_vector.py': 'one wire format, its encoder and decoder '
-                                                     'kept side by side',
-    'ros2_ws/src/cg_mrac/cg_mrac/law_core.py': 'one sample step shared by every law, scalar '
-                                               'and batched',
-    'ros2_ws/src/cg_bringup/cg_bringup/supervisor.py': 'one process supervisor: start, watch, '
-                                                       'respawn and stop the graph',
-    'ros2_ws/src/cg_bringup/cg_bringup/graph.py': 'the one description of the node graph',
-    'ros2_ws/src/cg_analysis/cg_analysis/study_kernel.py': 'one batched kernel mirroring the '
-                                                           "simulator's sample sequence",
-    'ros2_ws/src/cg_analysis/cg_analysis/study.py': 'one study: its grid, runs and report',
-    'ros2_ws/src/cg_recording/cg_recording/bag_writer.py': "one file format, rosbag2's MCAP "
-                                                           'layout, written',
-    'ros2_ws/src/cg_recording/cg_recording/reindex.py': "one algorithm, rosbag2's reindexer",
-    'ros2_ws/src/cg_recording/cg_recording/recorder_node.py': 'one node: subscriptions, writer '
-                                                              'and shutdown of a recording',
-    'ros2_ws/src/cg_recording/cg_recording/replay_node.py': 'one node: a bag played back into '
-                                                            'the graph',
-    'ros2_ws/src/cg_plant/cg_plant/plant_node.py': 'one node: the plant, its clock and the '
-                                                   'lock-step',
-    'tests/graph_helpers.py': 'one toolbox of the graph tests: node processes, probe, bags',
-    'tests/test_docker.py': 'one file per delivery path: the Docker image and compose file',
-    'tests/test_hostile_inputs.py': 'one row per hostile input of docs/faults.md',
-    'tests/test_fault_matrix.py': 'one test per row of the fault matrix of docs/faults.md',
-    'tests/test_docs_commands.py': 'one harness: every documented command, resolved or run',
-}
+#: How a module above ``MAX_LINES`` says in its docstring why it is one module.
+REASON = 'Over 400 lines: '
 
 
 def _python_files() -> list[Path]:
@@ -177,20 +151,26 @@ def _line_count(path: Path) -> int:
     return len(path.read_text(encoding='utf-8').splitlines())
 
 
+def _docstring(path: Path) -> str:
+    return ast.get_docstring(ast.parse(path.read_text(encoding='utf-8'))) or ''
+
+
 def test_no_module_is_over_the_size_limit_without_a_reason():
+    """A module above MAX_LINES states in its docstring why it is one module (``REASON``)."""
     over = {str(p.relative_to(ROOT)): _line_count(p) for p in _python_files()
             if _line_count(p) > MAX_LINES}
-    unexplained = {p: n for p, n in over.items() if p not in OVERSIZE}
-    assert not unexplained, (f'modules above {MAX_LINES} lines: split them, or add each to '
-                             f'OVERSIZE with the reason it is one module: {unexplained}')
+    unexplained = {p: n for p, n in over.items()
+                   if not any(line.startswith(REASON) and len(line) > len(REASON) + 10
+                              for line in _docstring(ROOT / p).splitlines())}
+    assert not unexplained, (f'modules above {MAX_LINES} lines: split them, or say in the module '
+                             f'docstring why each is one module ({REASON!r}...): {unexplained}')
 
 
-def test_the_oversize_list_is_current():
-    for path, reason in OVERSIZE.items():
-        assert (ROOT / path).is_file(), f'{path} is gone: remove it from OVERSIZE'
-        assert _line_count(ROOT / path) > MAX_LINES, (f'{path} is within {MAX_LINES} lines now: '
-                                                      'remove it from OVERSIZE')
-        assert reason and '\n' not in reason and 'TODO' not in reason.upper(), path
+def test_a_module_within_the_limit_gives_no_size_reason():
+    """A reason left behind after a split is stale: the module must drop it."""
+    stale = [str(p.relative_to(ROOT)) for p in _python_files()
+             if _line_count(p) <= MAX_LINES and REASON in _docstring(p)]
+    assert not stale, f'within {MAX_LINES} lines, drop the {REASON!r} line: {stale}'
 
 
 # ---- what tests/ and bench/ may import ----------------------------------------------------------

@@ -32,6 +32,8 @@ Local processes by default (--jobs), or a Dask cluster with --scheduler tcp://ho
 
 Exit codes: 0 done (headline: target met), 1 headline target not met / no saved results (maps),
 2 bad arguments or an unreachable scheduler (one line on stderr, before any case runs).
+
+Over 400 lines: one study: its grid, runs and report.
 """
 from __future__ import annotations
 

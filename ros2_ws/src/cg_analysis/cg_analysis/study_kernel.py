@@ -34,6 +34,8 @@ differences to a nominal and a baseline run of the same batch, model-following e
 and projection counts, gain snapshots, the ranges of alpha - r and u per quarter window), so that
 1000 s runs of hundreds of scenarios fit in memory. ``record=True`` also keeps the full
 histories (short runs, tests).
+
+Over 400 lines: one batched kernel mirroring the simulator's sample sequence.
 """
 from __future__ import annotations
 

@@ -28,6 +28,8 @@ from this module, so they start the same processes with the same parameter file:
 - ``node_command(spec, params_file)``: the command line that starts one node.
 - ``compose_services()``: the node services of docker/compose.yaml, one per node
   (``python -m cg_bringup.graph --write-compose docker/compose.yaml`` rewrites them).
+
+Over 400 lines: the one description of the node graph.
 """
 from __future__ import annotations
 

@@ -36,6 +36,8 @@ ends the run (recorder, or respawns used up), 2 bad parameters, 3 baseline lost,
 incomplete, 5 another graph on the domain, 6 the recorder's disk is full, 7 the recorder could
 not write, 8 ``--domain auto`` found no free domain, 124 wall-time limit, 128 + signal number
 when interrupted.
+
+Over 400 lines: one process supervisor: start, watch, respawn and stop the graph.
 """
 from __future__ import annotations
 

@@ -41,6 +41,8 @@ expect rejects another count from the CDR sequence header, before any string is 
 array copied. The stamp and frame_id are still read (a fixed, small cost), so the node can tell
 a neighbour's message from a bad one of its own run. Error texts are capped in length
 (``shown_names``).
+
+Over 400 lines: one wire format, its encoder and decoder kept side by side.
 """
 from __future__ import annotations
 

@@ -26,6 +26,8 @@ Order of one sample k (docs/adaptive-laws.md): the composite law's estimator tak
 transition k-1 -> k; the output u_ad uses the gains K_k; the adaptation (dead zone, projection)
 computes K_{k+1} by forward Euler; then the error integral, the integral-feedback state and the
 reference model advance (z_m by the exact ZOH of (A_m, B_m) or the nominal loop's matrices).
+
+Over 400 lines: one sample step shared by every law, scalar and batched.
 """
 from __future__ import annotations
 

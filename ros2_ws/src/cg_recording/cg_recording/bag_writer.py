@@ -38,6 +38,8 @@ written). ``close()`` deletes it first. When a write fails with ENOSPC (or EDQUO
 writer raises ``BagDiskFullError`` and stops; ``close()`` then deletes the reserve, cuts the file
 after its last complete chunk and finishes it in place (``reindex.finish_in_place``): a complete
 bag of every message in complete chunks, plus metadata.yaml.
+
+Over 400 lines: one file format, rosbag2's MCAP layout, written.
 """
 from __future__ import annotations
 

@@ -36,6 +36,8 @@ Exit codes of ``reindex``: 0 the bag was repaired, or only metadata.yaml was mis
 written, or the bag is complete already (nothing is rewritten); 2 unusable input (no such
 directory, no or several .mcap files, an empty or non-MCAP file, not a rosbag2 profile, an earlier
 ``.orig`` in the way, cannot write), one line on stderr.
+
+Over 400 lines: one algorithm, rosbag2's reindexer.
 """
 from __future__ import annotations
 
