@@ -180,9 +180,9 @@ QOS: dict[str, tuple[str, str, int]] = {
 #: "hostile and odd inputs"). The recorder, ``ros2 topic echo`` and your own subscribers request
 #: no lease and take every publisher; with ``external_reference`` the controllers take /reference
 #: from any publisher. rclpy 7.1.6 has no content-filtered subscriptions and its message info no
-#: publisher GID, and DDS + rclpy spend about 20 us per received sample before any callback
-#: (bench/flood_cost.py): not matching is the one way to keep a neighbour's samples from costing
-#: the loop.
+#: publisher GID, and DDS + rclpy spend time on every received sample before any callback
+#: (docs/faults.md, bench/flood_cost.py): not matching is the one way to keep a neighbour's
+#: samples from costing the loop.
 GRAPH_LEASE_S = 86400
 #: The topics whose graph subscriptions request ``GRAPH_LEASE_S``: the per-step named vectors.
 ADMITTED_TOPICS = ('/plant/state', '/plant/applied', '/reference', '/baseline/output',
