@@ -53,7 +53,7 @@ def test_every_console_script_is_installed_where_ros2_run_looks(pkg):
 
 
 #: ROS glue: the nodes and the tools that talk to a running graph. Everything else is pure.
-ROS_GLUE = {'recorder_ready', 'doc_tables', 'supervisor', 'demo'}
+ROS_GLUE = {'recorder_ready', 'doc_tables', 'supervisor', 'demo', 'replay_player'}
 
 
 def _is_glue(stem: str) -> bool:
