@@ -102,7 +102,7 @@ class MracSettings:
     change_window_s: float = setting(3.0, 'Composite law: window of the change test (mean and '
                                      'mean square of the a-priori residual)', unit='s',
                                      lo=0.01, hi=1.0e4)
-    change_threshold: float = setting(0.15, 'Composite law: a change is detected while '
+    change_threshold: float = setting(0.08, 'Composite law: a change is detected while '
                                       'mean(residual)^2 > this * mean(residual^2) + '
                                       '(model_tolerance * signal)^2', lo=0.0, hi=1.0)
     model_tolerance: float = setting(0.02, 'Composite law: residual the change test tolerates, '
