@@ -76,7 +76,7 @@ mrac:
     forget_time_s: 60.0
     change_time_s: 1.0
     change_window_s: 3.0
-    change_threshold: 0.15
+    change_threshold: 0.08
     model_tolerance: 0.02
     prior_weight: 30.0
     estimate_margin: 0.5
