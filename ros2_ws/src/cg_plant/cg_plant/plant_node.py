@@ -474,13 +474,14 @@ class PlantNode(Node):
             return
         # The controllers' clocks also get the rediscovery time; the re-send clock does not (a
         # re-send is what brings y_k to a controller that has just matched again).
-        grace = lost + (STALL_REDISCOVERY_S if gap >= STALL_REPORT_S else 0.0)
+        reported = gap >= STALL_REPORT_S
+        grace = lost + (STALL_REDISCOVERY_S if reported else 0.0)
         for name, extra in (('_bl_seen', grace), ('_ad_seen', grace), ('_bl_bad_since', grace),
                             ('_ad_bad_since', grace), ('_state_wall', grace),
                             ('_sent_wall', lost)):
             if getattr(self, name):
                 setattr(self, name, getattr(self, name) + extra)
-        if gap >= STALL_REPORT_S:
+        if reported:
             self.stalls += 1
             self.stalled_s += gap
             self._resumed = {'u_bl': now, 'u_ad': now} if self._mrac == 'ok' else {'u_bl': now}
