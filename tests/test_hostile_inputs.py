@@ -66,6 +66,14 @@ def _missed_allowance(clean_missed: float, steps: float) -> float:
     return clean_missed + 0.02 * steps + 3.0 * math.sqrt(2.0 * clean_missed)
 
 
+#: Most missed steps the plain flood may add to the clean run beside it, as a share of the steps.
+#: The two runs share the machine with the flooding process, so what is left is their noise,
+#: which comes in bursts: 14 side-by-side pairs (2026-12-20, this test with a print) differed
+#: by -95 to +139 missed steps of 2048-2216 (at most 6.6 %), with clean runs missing 51-619.
+#: A flood the loop matches (graph QoS) costs 416-983 of about 2000 steps (docs/faults.md).
+FLOOD_MISSED_SHARE = 0.08
+
+
 def _side_by_side(tmp_path, during, *, record: bool = False, duration_s: float = 20.0):
     """
     Fly the clean run (``--domain auto``) and the tested one (this domain) at the same time.
@@ -153,9 +161,9 @@ def test_item1_one_20mb_message_on_each_input_topic_costs_the_run_nothing(tmp_pa
 # ---- item 2: a flood ----------------------------------------------------------------------------
 def test_item2_a_flood_on_reference_is_contained_and_named(tmp_path):
     """
-    A plain publisher floods /reference for 10 s as fast as one Python process can: at most 2x
-    the clean run's missed steps (+1 % of the steps for a clean run that misses almost none), no
-    MRAC loss, alpha within the clean run's envelope; the plant names a publisher not of this
+    A plain publisher floods /reference for 10 s as fast as one Python process can: missed steps
+    within ``FLOOD_MISSED_SHARE`` of the steps of the clean run beside it, every step recorded,
+    no MRAC loss, alpha within the clean run's envelope; the plant names a publisher not of this
     graph, not "another cg-mrac graph".
     """
     flood = Neighbour('flood', '--topic', '/reference', '--duration-s', '10',
@@ -176,10 +184,10 @@ def test_item2_a_flood_on_reference_is_contained_and_named(tmp_path):
     assert report.get('sent', 0) >= 20_000 and report['rate_hz'] >= 2_000, report
     missed, clean_missed = float(tested['missed_steps']), float(clean['missed_steps'])
     steps = float(tested['deadlines'])
-    assert missed <= max(2.0 * clean_missed, clean_missed + 0.01 * steps), (missed, clean_missed)
+    assert missed <= clean_missed + FLOOD_MISSED_SHARE * steps, (missed, clean_missed, steps)
     assert tested['mrac_losses'] == '0' and tested['fallback_steps'] == '0', tested
     _, flooded, _ = bag_columns(tmp_path / 'bag', '/plant/applied')
-    assert len(flooded['alpha_true']) >= 0.95 * steps
+    assert len(flooded['alpha_true']) == int(tested['ticks']), (len(flooded['alpha_true']), tested)
     plant = sup.node_log('plant')
     assert 'publisher(s) not of this graph' in plant and '/neighbour on /reference' in plant, plant
     assert 'another cg-mrac graph' not in plant, plant
