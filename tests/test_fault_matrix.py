@@ -654,10 +654,11 @@ def test_item1_the_mrac_is_respawned_3_times_then_the_run_goes_on_without_it(tmp
             os.kill(sup.proc.pid, signal.SIGINT)
             code = sup.wait(120)
             text = sup.text()
+            plant_log = sup.node_log('plant')  # with its stacks if it hung (STACKS_SIGNAL)
         _, ok = probe.column('/plant/applied', 'mrac_ok')
     finally:
         probe.close()
-    assert running and k1 > k0, (k0, k1)
+    assert running and k1 > k0, (k0, k1, text[-2000:], plant_log[-6000:])
     assert code == 128 + signal.SIGINT, text
     assert 'mrac died (exit code -9' in text and 'respawning in 1 s (3 of 3)' in text, text
     assert 'was respawned 3 times already: the run goes on without it' in text, text

@@ -243,6 +243,31 @@ def test_signals_end_every_node_with_exit_0_and_no_traceback(name, tmp_path):
         assert (graph.bag / 'metadata.yaml').is_file(), logs['recorder']
 
 
+def test_sigusr1_prints_every_thread_stack_and_the_node_runs_on(tmp_path):
+    """
+    Check that SIGUSR1 (``cg_common.entry.STACKS_SIGNAL``) prints a running node's stacks.
+
+    What the supervisor sends a node that did not stop in time: every thread's Python stack goes
+    into the node's log (faulthandler), the node runs on, and a SIGINT still ends it with exit 0.
+    """
+    from cg_common.entry import STACKS_SIGNAL
+    graph = Graph(tmp_path)
+    try:
+        _run_group(graph, Scenario('running', False, ()))
+        for proc in graph.procs.values():
+            _send(proc.pid, STACKS_SIGNAL)
+        time.sleep(1.0)
+        alive = {name: proc.poll() is None for name, proc in graph.procs.items()}
+        os.killpg(graph.pgid, INT)
+    finally:
+        codes, logs = graph.finish()
+    assert all(alive.values()), alive
+    for name, log in logs.items():
+        # faulthandler's dump: each thread's frames, the main thread's spin loop among them.
+        assert '(most recent call first)' in log and 'File "' in log, (name, log[-2000:])
+        assert codes[name] == 0 and not any(m in log for m in CRASH_MARKERS), (name, log[-2000:])
+
+
 def test_ctrl_c_while_a_tool_imports_is_one_line_and_exit_130(tmp_path):
     """A tool keeps KeyboardInterrupt for Ctrl-C; at any point it is one line, exit 130."""
     exe = find_executable('cg_bringup', 'supervisor')

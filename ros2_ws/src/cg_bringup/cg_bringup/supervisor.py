@@ -58,6 +58,7 @@ from cg_bringup.domain import (claim_domain_id, domain_id, domain_range, GHOST_G
 from cg_bringup.graph import (build_params, END_RUN, find_share_file, graph_nodes, node_command,
                               NODE_PARAMETERS, NodeSpec, RECORDER, RESPAWN, write_params)
 from cg_common.cli import OneLineParser
+from cg_common.entry import STACKS_SIGNAL
 from cg_common.errors import ParameterError
 from cg_common.exit_codes import (EXIT_BAD_PARAMETERS, EXIT_DISK_FULL, EXIT_NO_FREE_DOMAIN,
                                   EXIT_NODE_DIED, EXIT_OTHER_GRAPH, EXIT_TIMEOUT,
@@ -70,6 +71,8 @@ __all__ = ['EXIT_NODE_DIED', 'EXIT_TIMEOUT', 'Supervisor', 'check_domain', 'main
            'node_environment', 'run_graph', 'with_run_id']
 
 STOP_GRACE_S = 5.0
+#: How long a node that did not stop gets to print its stacks (``STACKS_SIGNAL``) before SIGKILL.
+STACKS_WAIT_S = 0.5
 RECORDER_READY_TIMEOUT_S = 60.0
 RECORDER_DRAIN_S = 1.0
 #: A node's own verdict that the supervisor passes on instead of the policy's exit code, and what
@@ -325,7 +328,11 @@ class Supervisor:
             try:
                 self.procs[name].wait(timeout=max(0.0, end - time.monotonic()))
             except subprocess.TimeoutExpired:
-                self.log(f'{name} did not stop within {STOP_GRACE_S} s: killing it')
+                # Where it hangs: the node prints its threads' stacks into its log, then dies.
+                self.procs[name].send_signal(STACKS_SIGNAL)
+                time.sleep(STACKS_WAIT_S)
+                self.log(f'{name} did not stop within {STOP_GRACE_S} s: killing it (its '
+                         f'threads\' stacks: {self.log_path(name)})')
                 self.procs[name].kill()
                 self.procs[name].wait()
 

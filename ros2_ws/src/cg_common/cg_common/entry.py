@@ -44,18 +44,23 @@ default action (exit -15).
 """
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
 from typing import Any, Callable, NoReturn
 
-__all__ = ['EXIT_INTERRUPTED', 'STOP_SIGNALS', 'catch_stop_signals', 'run_node', 'run_tool',
-           'stop_signal']
+__all__ = ['EXIT_INTERRUPTED', 'STACKS_SIGNAL', 'STOP_SIGNALS', 'catch_stop_signals', 'run_node',
+           'run_tool', 'stop_signal']
 
 #: The signals that end a node cleanly.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Exit code of a tool interrupted by Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 128 + signal.SIGINT
+#: A node prints every thread's Python stack to stderr on this signal and runs on
+#: (``faulthandler``; it works while a thread holds the GIL in C code). The supervisor sends it
+#: to a node that did not stop in time, before it kills it.
+STACKS_SIGNAL = signal.SIGUSR1
 
 #: What ``load`` returns: the node's or tool's ``main`` (its return value is the exit code).
 Main = Callable[[], Any]
@@ -102,8 +107,10 @@ def run_node(load: Callable[[], Main]) -> NoReturn:
 
     SIGINT/SIGTERM only set a flag from here on; one that came before the node's ``main`` ran
     ends the process with exit 0 and a one-line notice, without starting the node.
+    STACKS_SIGNAL prints the threads' stacks (``kill -USR1 <pid>``: where a hung node hangs).
     """
     catch_stop_signals()
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)
     code = 0
     try:
         main = load() if stop_signal() is None else None
