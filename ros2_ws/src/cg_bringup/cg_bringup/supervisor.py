@@ -331,8 +331,8 @@ class Supervisor:
                 # Where it hangs: the node prints its threads' stacks into its log, then dies.
                 self.procs[name].send_signal(STACKS_SIGNAL)
                 time.sleep(STACKS_WAIT_S)
-                self.log(f'{name} did not stop within {STOP_GRACE_S} s: killing it (its '
-                         f'threads\' stacks: {self.log_path(name)})')
+                self.log(f'{name} did not stop within {STOP_GRACE_S} s: killing it (the '
+                         f'stacks of its threads: {self.log_path(name)})')
                 self.procs[name].kill()
                 self.procs[name].wait()
 
