@@ -105,11 +105,22 @@ def test_item1_mrac_sigkill_in_real_time_respawns_and_u_ad_comes_back(tmp_path):
     first_answer = t[off[-1] + 1]  # the plant's first sample with the new MRAC's u_ad
     if mt[back] <= first_answer:  # the recorder has the new MRAC's first answer: gains zero
         assert mcols['K_r'][back] == 0.0, (mt[back], first_answer)
-    else:  # missed by the recorder (a fresh law adapts at once: z_m starts at 0, e at alpha)
+    else:  # missed by the recorder (the fresh gains adapt from the first sample on)
         assert mt[back] - first_answer < 2 * S, (mt[back], first_answer)
         assert mcols['K_r'][back] != mcols['K_r'][back - 1]
     plant = sup.node_log('plant')
     assert 'mrac lost' in plant and 'mrac back' in plant
+    # Issue 23, item 6: the new MRAC joins from the sensed state (its reference model does not
+    # start at rest while alpha holds 0.05 rad), so no kick: alpha in the 3 s after its first
+    # answer, on this plateau, stays within the baseline-only envelope of the plateau (with
+    # z_m starting at 0 it reached 0.075 rad in real time, and 0.080 in-process).
+    envelope = np.max(np.abs(simulate(_scenario(10.0).replace(mrac_enabled=False)).alpha))
+    after = (t >= first_answer) & (t < min(first_answer + 3 * S, 10 * S))
+    assert after.any(), (first_answer, t[-1])
+    assert np.max(np.abs(cols['alpha_true'][after])) <= envelope, (
+        np.max(np.abs(cols['alpha_true'][after])), envelope, first_answer)
+    joined = (sup.log_dir / 'mrac.1.log').read_text(encoding='utf-8', errors='replace')
+    assert 'joined the run at t = ' in joined, joined
 
 
 @pytest.mark.timeout(300)

@@ -129,6 +129,9 @@ class LawCore:
         self.b_force = float(d.b_force)
         bl = _default_baseline()
         self.K0, self.K1, self.F = float(bl.K[0, 0]), float(bl.K[0, 1]), float(bl.F)
+        # the baseline's nominal reference x_ref at rest for r = 1 (start_from)
+        x_ref_ss = -np.linalg.solve(bl.A_cl, bl.B_cl[:, 0])
+        self.x_ref_ss = (float(x_ref_ss[0]), float(x_ref_ss[1]))
         self.k_i = DEFAULT_K_I
         self.set_settings(settings)
         self.reset()
@@ -197,6 +200,37 @@ class LawCore:
         self.noise_var, self.noise_weight = z(), z()
         self.zeta_prev = [z(), z()]
         self.estimator = PitchEstimator(self.ops, z) if self.cls.composite else None
+
+    def start_from(self, y0, y1, r, u_prev, dt_s: float) -> None:
+        """
+        Start the reference model from the sensed state, so that the error is zero now.
+
+        For a law that joins a run under way (a respawned MRAC): a reference model at rest while
+        the aircraft holds alpha = r would make the error as large as the command, and the
+        first samples' adaptation a kick. The nominal loop (``nominal_reference`` laws) starts
+        at the sensed [alpha, q] and ``u_prev``, its baseline reference at rest for ``r`` and
+        its integral at zero, the nominal loop's equilibrium; the error integral and the
+        filters start from the signals of now. The gains and the estimate are kept. ``dt_s``:
+        the sample time the law is stepped at.
+        """
+        z1d = self.T10 * y0 + self.T11 * y1
+        z1 = z1d + self.b_force * u_prev if self.cls.uses_input else z1d
+        if self.cls.nominal_reference:
+            _, _, g1 = self._nominal_loop(dt_s)
+            nom = [y0, y1, 0.0 * y0, self.x_ref_ss[0] * r, self.x_ref_ss[1] * r, u_prev]
+            self.nominal = [v + 0.0 * y0 for v in nom]
+            self.zeta_prev = [y0 + 0.0, y1 + 0.0]
+            self.z_m0 = y0 + 0.0
+            self.z_m1 = g1[0] * y0 + g1[1] * y1 + g1[5] * u_prev
+        else:
+            self.z_m0, self.z_m1 = y0 + 0.0, z1 + 0.0
+        self.e_I = 0.0 * y0
+        if self.cls.composite:
+            last = -(self.K0 * y0 + self.K1 * y1) + self.F * r  # u_bl with a zero integral
+        else:
+            last = r + 0.0 * y0
+        self.filt = [0.0 * y0, 0.0 * y0, 0.0 * y0, y0 + 0.0, z1d + 0.0 if self.cls.composite
+                     else z1 + 0.0, last]
 
     def reset_gains(self) -> None:
         """Zero the gains (and what the estimator learnt), keeping the reference model running."""

@@ -183,6 +183,19 @@ class AdaptiveLaw:
         return ('K_z',) + (('K_r',) if self.uses_kr else ()) + (
             ('K_i',) if self.uses_ki else ()) + (('K_u', 'estimate') if self.composite else ())
 
+    def start_from(self, measurement, r: float, dt_s: float, u_prev: float = 0.0) -> None:
+        """
+        Start the reference model from the sensed [alpha, q] (rad, rad/s): the error is zero now.
+
+        For a law that joins a run under way (``cg_mrac.law_core.LawCore.start_from``); ``r``
+        (rad) is the command now, ``dt_s`` (s) the sample time of the steps that follow,
+        ``u_prev`` (rad) the elevator applied over the last sample. The gains are kept.
+        """
+        y0, y1 = (float(v) for v in as_finite_array('measurement', measurement, (2,)))
+        self.core.start_from(y0, y1, check_scalar('r', r),
+                             check_scalar('u_prev', u_prev) if self.uses_input else 0.0,
+                             check_scalar('dt_s', dt_s, lo=0.0, lo_open=True))
+
     def reset_gains(self) -> tuple[str, ...]:
         """
         Zero the gains (and the composite law's estimate), keeping the reference model running.

@@ -32,6 +32,10 @@ itself (then that record is certain to come); otherwise (first state seen mid-ru
 skipped in real time) and when a newer state or record shows the one awaited was missed, it
 uses the newest applied u it has (0 before any) and counts it (``u_prev_missing``).
 
+An MRAC that joins a run under way (its first sample is not the run's first: respawned after a
+crash, started late) starts its reference model from the sensed state (``start_from``), so the
+error starts at zero instead of at the size of the command, and the fresh gains do not kick.
+
 No NaN leaves the node: when a step leaves the law's state non-finite (gains overflowed by an
 absurd input or setting), the gains are reset to zero (the whole law if its reference model went
 too), logged as ERROR, counted (``nonfinite_resets`` on /diagnostics); a sample whose own values
@@ -142,6 +146,12 @@ class MracNode(ControllerNode):
 
     def _answer(self, t_ns: int, y: np.ndarray, r: float, u_prev: float) -> None:
         cfg = self.law.settings
+        if self._answered_ns is None and t_ns > 0:
+            # Joining a run under way (respawned, started late): a reference model at rest
+            # while alpha holds the command would make the error, and u_ad, kick.
+            self.law.start_from(y, r, self.dt_s, u_prev)
+            self.get_logger().info(f'joined the run at t = {t_ns * 1e-9:.3f} s: the reference '
+                                   'model starts from the sensed state')
         resets_before = self.law.core.nonfinite_resets
         out = self.law.step(y, r, self.dt_s, u_prev)
         self._answered_ns = t_ns
