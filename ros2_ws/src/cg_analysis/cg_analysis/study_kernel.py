@@ -309,6 +309,10 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     scs = list(scenarios)
     if not scs:
         raise ValueError('run_batch needs at least one scenario')
+    scheduled = [sc.name for sc in scs if sc.mrac_schedule]
+    if scheduled:
+        raise ValueError(f'run_batch: {scheduled[:3]} have an mrac_schedule, which the batched '
+                         'kernel does not fly; run them with cg_sim.simulate')
     B = len(scs)
     dt_s, n = scs[0].plant.dt_s, scs[0].n_steps
     dt_ns = scs[0].plant.dt_ns

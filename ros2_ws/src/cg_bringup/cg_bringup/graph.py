@@ -159,6 +159,10 @@ def _ros_value(value: Any) -> Any:
 
 def scenario_params(scenario: Scenario) -> dict[str, dict[str, dict[str, Any]]]:
     """Every node's ROS parameters for ``scenario`` (the run is the same as ``simulate``)."""
+    if scenario.mrac_schedule:
+        raise ParameterError(
+            f'scenario {scenario.name!r}: mrac_schedule (engage/disengage times) is flown '
+            'in-process only (cg_sim.simulate); the graph has no scheduled engagement')
     dt = {'dt_s': scenario.plant.dt_s}
     plant = dataclasses.asdict(scenario.plant)
     plant.update(duration_s=float(scenario.duration_s), mrac_enabled=scenario.mrac_enabled)

@@ -133,6 +133,7 @@ class LawCore:
         x_ref_ss = -np.linalg.solve(bl.A_cl, bl.B_cl[:, 0])
         self.x_ref_ss = (float(x_ref_ss[0]), float(x_ref_ss[1]))
         self.k_i = DEFAULT_K_I
+        self._held = np.zeros(self.B, dtype=bool) if ops.batched else False
         self.set_settings(settings)
         self.reset()
         #: How often a non-finite gain made the law start over (per scenario in a batch).
@@ -173,9 +174,7 @@ class LawCore:
         self.c_sigma = self._param([m == 'sigma' for m in mods])
         self.c_e = self._param([m == 'e' for m in mods])
         self.any_leak = any(m != 'none' and s.sigma != 0.0 for m, s in zip(mods, self.settings))
-        adapt = [s.adaptation_enabled for s in self.settings]
-        self.adapt = (np.array(adapt) & self._enabled) if self.ops.batched else adapt[0]
-        self.any_adapt = bool(np.any(self.adapt))
+        self._update_adapt()
         self.any_filter = any(s.adapt_filter_tau_s > 0.0 for s in self.settings)
         self.any_floor = any(s.epsilon_a != 0.0 or (s.noise_floor_k > 0.0 and (
             cls.composite or s.adapt_filter_tau_s > 0.0)) for s in self.settings)
@@ -184,6 +183,26 @@ class LawCore:
         self._filt = {}
         self._noise_poles = {}
         self._consts = {}
+
+    def _update_adapt(self) -> None:
+        """Which scenarios adapt: adaptation enabled, the MRAC on and its gains not held."""
+        adapt = [s.adaptation_enabled for s in self.settings]
+        if self.ops.batched:
+            self.adapt = np.array(adapt) & self._enabled & ~self._held
+        else:
+            self.adapt = adapt[0] and not self._held
+        self.any_adapt = bool(np.any(self.adapt))
+
+    def hold_gains(self, held) -> None:
+        """
+        Hold the gains (True) or let them adapt again as the settings say (False).
+
+        The augmentation disengaged (``cg_mrac.engagement``): apart from ``adaptation_enabled``,
+        which the user sets. A batch takes one flag per scenario.
+        """
+        self._held = (np.broadcast_to(np.asarray(held, dtype=bool), (self.B,)).copy()
+                      if self.ops.batched else bool(held))
+        self._update_adapt()
 
     # state ------------------------------------------------------------------------------------
 

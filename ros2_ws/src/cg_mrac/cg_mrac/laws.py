@@ -196,6 +196,15 @@ class AdaptiveLaw:
                              check_scalar('u_prev', u_prev) if self.uses_input else 0.0,
                              check_scalar('dt_s', dt_s, lo=0.0, lo_open=True))
 
+    def hold_gains(self, held: bool) -> None:
+        """Hold the gains (the augmentation disengaged), or let them adapt again (False)."""
+        self.core.hold_gains(held)
+
+    @property
+    def gains_held(self) -> bool:
+        """Return True while ``hold_gains`` holds the gains."""
+        return bool(self.core._held)
+
     def reset_gains(self) -> tuple[str, ...]:
         """
         Zero the gains (and the composite law's estimate), keeping the reference model running.

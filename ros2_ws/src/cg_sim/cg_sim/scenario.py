@@ -49,6 +49,10 @@ class Scenario:
         law's own (``cg_mrac.laws.law_settings(law)``).
     law : name of the adaptive law (``cg_mrac.laws.LAWS``).
     mrac_enabled : False runs the baseline alone (u_ad = 0).
+    mrac_schedule : ((t_s, engaged), ...): from time t_s (s) on, the augmentation is engaged
+        (True) or disengaged (False), with the fades and gain choice of ``mrac``
+        (``cg_mrac.engagement``); it starts engaged. Times increase, within the run.
+        In-process only (``simulate``) until the MRAC node is a lifecycle node.
 
     """
 
@@ -60,9 +64,12 @@ class Scenario:
     reference: ReferenceSettings = field(default_factory=ReferenceSettings)
     law: str = 'paper'
     mrac_enabled: bool = True
+    mrac_schedule: tuple[tuple[float, bool], ...] = ()
 
     def __post_init__(self) -> None:
         check_scalar('duration_s', self.duration_s, lo=0.0, lo_open=True)
+        object.__setattr__(self, 'mrac_schedule', _schedule(self.mrac_schedule,
+                                                            self.duration_s))
         if self.law not in LAWS:
             raise ParameterError(f'unknown law {self.law!r}; expected one of {sorted(LAWS)}')
         if self.mrac is None:
@@ -98,6 +105,7 @@ class Scenario:
         """Plain-data form (YAML/JSON friendly)."""
         d = dataclasses.asdict(self)
         d['reference']['sequence'] = list(d['reference']['sequence'])
+        d['mrac_schedule'] = [list(item) for item in d['mrac_schedule']]
         return d
 
     @classmethod
@@ -124,6 +132,26 @@ class Scenario:
             else:
                 kwargs[key] = value
         return cls(**kwargs)
+
+
+def _schedule(items: Any, duration_s: float) -> tuple[tuple[float, bool], ...]:
+    """Validate an engage/disengage schedule; return it as ((t_s, engaged), ...)."""
+    out: list[tuple[float, bool]] = []
+    for i, item in enumerate(items or ()):
+        try:
+            t_s, engaged = item
+        except (TypeError, ValueError):
+            raise ParameterError(f'mrac_schedule[{i}]: expected (t_s, engaged), got '
+                                 f'{item!r}') from None
+        t_s = check_scalar(f'mrac_schedule[{i}] time', t_s, lo=0.0, hi=duration_s)
+        if not isinstance(engaged, bool):
+            raise ParameterError(f'mrac_schedule[{i}]: engaged must be true or false, got '
+                                 f'{engaged!r}')
+        if out and t_s <= out[-1][0]:
+            raise ParameterError(f'mrac_schedule[{i}]: times must increase ({t_s} s after '
+                                 f'{out[-1][0]} s)')
+        out.append((t_s, engaged))
+    return tuple(out)
 
 
 def _square(amplitude: float = 0.05, period: float = 20.0) -> ReferenceSettings:

@@ -24,7 +24,9 @@ The node graph runs exactly this sequence in lock-step, one message exchange per
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+import math
 
+from cg_mrac.engagement import Engagement
 from cg_mrac.laws import make_law
 from cg_plant.reference import reference_value
 from cg_sim.scenario import Scenario
@@ -44,7 +46,8 @@ class SimResult:
     test compared |e| with at each sample (``MracOutput.dead_zone``, rad, rad/s: epsilon, or
     epsilon_n m for a normalised law; zeros when the MRAC is off). K_u, estimate (n, 3),
     change: the composite law's gain on u_bl, its estimate (a21, a22, b2) and change flag
-    (zeros for the other laws).
+    (zeros for the other laws). engaged: 1 while the augmentation is engaged (``mrac_schedule``;
+    u_ad is the applied, faded one), 0 while disengaged or the MRAC is off.
     """
 
     t: np.ndarray
@@ -68,9 +71,11 @@ class SimResult:
     K_u: np.ndarray | None = None
     estimate: np.ndarray | None = None
     change: np.ndarray | None = None
+    engaged: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t)
+        self.engaged = np.zeros(n) if self.engaged is None else self.engaged
         self.K_u = np.zeros(n) if self.K_u is None else self.K_u
         self.estimate = np.zeros((n, 3)) if self.estimate is None else self.estimate
         self.change = np.zeros(n, dtype=bool) if self.change is None else self.change
@@ -89,9 +94,13 @@ def simulate(scenario: Scenario) -> SimResult:
     plant = scenario.plant.make_plant()
     baseline = scenario.baseline.make_controller()
     law = make_law(scenario.law, scenario.mrac) if scenario.mrac_enabled else None
+    engagement = Engagement(law) if law is not None else None
+    # the schedule by step: the first step at or after each time
+    events = {int(math.ceil(t_s / scenario.plant.dt_s - 1e-9)): engaged
+              for t_s, engaged in scenario.mrac_schedule}
     dt_s, dt_ns, n = scenario.plant.dt_s, scenario.plant.dt_ns, scenario.n_steps
     names = ('t', 'alpha', 'q', 'y_alpha', 'y_q', 'r', 'y_ref', 'u_bl', 'u_ad', 'u', 'K_r',
-             'e_norm', 's', 'dead_zone', 'K_u')
+             'e_norm', 's', 'dead_zone', 'K_u', 'engaged')
     cols = {name: np.zeros(n) for name in names}
     K_z = np.zeros((n, 2))
     e = np.zeros((n, 2))
@@ -107,8 +116,14 @@ def simulate(scenario: Scenario) -> SimResult:
         bl = baseline.step(y, r, dt_s)
         u_ad = 0.0
         if law is not None:
+            if k in events:
+                if events[k]:
+                    engagement.engage(y, r, dt_s, u_prev)
+                else:
+                    engagement.disengage()
             ad = law.step(y, r, dt_s, u_prev)
-            u_ad = ad.u_ad
+            u_ad = engagement.apply(ad.u_ad, dt_s)
+            cols['engaged'][k] = engagement.engaged
             K_z[k], cols['K_r'][k], e[k], cols['e_norm'][k] = ad.K_z, ad.K_r, ad.e, ad.e_norm
             in_dz[k], proj[k], cols['dead_zone'][k] = ad.in_deadzone, ad.projecting, ad.dead_zone
             cols['K_u'][k], estimate[k], change[k] = ad.K_u, ad.estimate, ad.change
