@@ -69,7 +69,8 @@ def _values(res: SimResult, k: int, ok: bool) -> dict[str, list[float]]:
         '/mrac/output': [res.u_ad[k], res.K_z[k, 0], res.K_z[k, 1], res.K_r[k], res.e[k, 0],
                          res.e[k, 1], res.e_norm[k], float(res.in_deadzone[k]),
                          float(res.projecting[k]), 100.0, 100.0, res.dead_zone[k], 1.0,
-                         res.e_norm[k], res.K_u[k], *res.estimate[k], float(res.change[k])],
+                         res.e_norm[k], res.K_u[k], *res.estimate[k], float(res.change[k]),
+                         float(res.engaged[k])],
     }
 
 

@@ -153,15 +153,21 @@ def test_an_in_process_normalised_run_has_the_dead_zone_the_law_applied():
     assert not np.array_equal(res.in_deadzone, res.e_norm <= cfg.epsilon)
 
 
-def test_a_bag_of_the_earlier_mrac_layout_reads_the_fields_added_since_as_0(sim, tmp_path):
-    earlier = EARLIER_FIELDS['/mrac/output'][0]
+@pytest.mark.parametrize('layout', [0, 1])
+def test_a_bag_of_an_earlier_mrac_layout_reads_the_fields_added_since_as_before(
+        sim, tmp_path, layout):
+    earlier = EARLIER_FIELDS['/mrac/output'][layout]
     bag = write_run_bag(tmp_path / 'earlier', sim, DT_NS, mrac_fields=earlier)
     run = read_bag(bag)
     np.testing.assert_array_equal(run.result.e_norm, sim.e_norm)
     np.testing.assert_array_equal(run.result.dead_zone, sim.dead_zone)
     assert not run.undecodable_samples.get('/mrac/output')
     added = FIELDS['/mrac/output'][len(earlier):]
-    assert added and 'e_dz' in added
+    assert added and 'engaged' in added and ('e_dz' in added) == (layout == 0)
+    # a bag from before the lifecycle MRAC was always engaged; the other added fields read 0
+    assert np.all(run.result.engaged == 1.0)
+    if layout == 0:
+        assert np.all(run.result.K_u == 0.0)
 
 
 # ---- output directory problems -----------------------------------------------------------

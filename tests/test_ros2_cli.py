@@ -224,3 +224,28 @@ def test_ros2_service_calls_hold_and_reset_the_gains(graph):
                '{data: true}', timeout=90).stdout
     assert 'success=True' in out, out
     assert _get('/mrac', 'adaptation_enabled') == 'Boolean value is: True'
+
+
+def test_ros2_lifecycle_disengages_and_engages_the_mrac(graph):
+    """
+    README "Engage / disengage": the real ``ros2 lifecycle`` CLI against the MRAC node.
+
+    deactivate: /mrac/output carries engaged 0 and, once the 1 s fade is over, u_ad 0; activate:
+    engaged 1 again. The MRAC is a lifecycle node among the graph's nodes.
+    """
+    assert '/mrac' in ros2('lifecycle', 'nodes').stdout.split()
+    assert ros2('lifecycle', 'get', '/mrac').stdout.strip().startswith('active [3]')
+    out = ros2('lifecycle', 'set', '/mrac', 'deactivate').stdout
+    assert 'Transitioning successful' in out, out
+    assert ros2('lifecycle', 'get', '/mrac').stdout.strip().startswith('inactive [2]')
+    deadline = time.monotonic() + 60
+    while True:  # the samples after the fade
+        values = _echo_mrac_output()
+        if (values['engaged'] == 0.0 and values['u_ad'] == 0.0) or time.monotonic() > deadline:
+            break
+    assert values['engaged'] == 0.0 and values['u_ad'] == 0.0, values
+    out = ros2('lifecycle', 'set', '/mrac', 'activate').stdout
+    assert 'Transitioning successful' in out, out
+    values = _echo_mrac_output()
+    assert values['engaged'] == 1.0, values
+    assert ros2('lifecycle', 'get', '/mrac').stdout.strip().startswith('active [3]')

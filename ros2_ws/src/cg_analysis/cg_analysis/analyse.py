@@ -206,12 +206,14 @@ def analyse(runs: list[Run], out: Path, *, fig2: bool = True) -> Analysis:
                                                out / 'figure3.png',
                                                nominal=nominals[id(adaptive)],
                                                labels=(adaptive.name, baseline.name),
-                                               fallbacks=by_id[id(adaptive)].mrac_fallbacks)
+                                               fallbacks=by_id[id(adaptive)].mrac_fallbacks,
+                                               disengaged=by_id[id(adaptive)].mrac_disengaged)
     if 'comparison.png' in titles:
         files['comparison.png'] = figures.comparison(
             runs[0].result, runs[1].result, out / 'comparison.png',
             labels=(runs[0].name, runs[1].name),
-            fallbacks=(metrics[0].mrac_fallbacks, metrics[1].mrac_fallbacks))
+            fallbacks=(metrics[0].mrac_fallbacks, metrics[1].mrac_fallbacks),
+            disengaged=(metrics[0].mrac_disengaged, metrics[1].mrac_disengaged))
     return Analysis(metrics, files, notices + warnings, titles, skipped)
 
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from cg_common.interfaces import EARLIER_FIELDS, FIELDS
+from cg_common.interfaces import BEFORE, EARLIER_FIELDS, FIELDS
 from cg_recording.bag_reader import BagError, BagInfo, find_mcap, GraphSamples, iter_mcap
 from cg_sim.simulator import SimResult
 import numpy as np
@@ -188,13 +188,14 @@ def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
 
     def table(topic: str) -> np.ndarray:
         width = len(FIELDS[topic])
+        before = np.array(BEFORE[topic])
         out = np.full((len(stamps), width), np.nan)
         got = vectors[topic]
         for i, t in enumerate(stamps):
             v = got.get(int(t))
-            if v is not None:  # a bag of EARLIER_FIELDS: the fields added since are 0
+            if v is not None:  # a bag of EARLIER_FIELDS: the fields added since as before
                 out[i, :len(v)] = v
-                out[i, len(v):] = 0.0
+                out[i, len(v):] = before[len(v):]
         missing = int(np.isnan(out[:, 0]).sum())
         if got and missing:
             info.missing[topic] = missing
@@ -232,4 +233,5 @@ def _assemble(vectors: dict[str, dict[int, np.ndarray]], info: BagInfo,
         K_u=mrac('K_u').copy(),
         estimate=np.column_stack([mrac('a21_hat'), mrac('a22_hat'), mrac('b2_hat')]),
         change=mrac('change') > 0.5,
+        engaged=mrac('engaged').copy(),
     ), mrac_ok

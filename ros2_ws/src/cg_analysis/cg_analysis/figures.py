@@ -46,6 +46,8 @@ __all__ = ['comparison', 'figure2', 'figure3', 'write_atomic']
 _DEG = 180.0 / np.pi
 _DPI = 120
 _FALLBACK_COLOUR = 'tab:orange'
+#: The shade of an interval with the augmentation disengaged (the MRAC inactive).
+_DISENGAGED_COLOUR = '0.45'
 
 
 def write_atomic(path: str | Path, write: Callable[[IO[bytes]], object] | bytes | str) -> Path:
@@ -89,12 +91,21 @@ def _save(fig, path: str | Path) -> Path:
         plt.close(fig)
 
 
-def _shade_fallbacks(axes, fallbacks: Sequence[tuple[float, float]], dt_s: float) -> None:
-    """Shade each MRAC fallback interval [t_start, t_end + dt] on every axis (legend once)."""
+def _shade_fallbacks(axes, fallbacks: Sequence[tuple[float, float]], dt_s: float,
+                     disengaged: Sequence[tuple[float, float]] = ()) -> None:
+    """
+    Shade each MRAC fallback and disengaged interval [t_start, t_end + dt] on every axis.
+
+    Fallbacks (the plant without u_ad) in orange, disengaged intervals (the MRAC inactive) in
+    grey; each legend entry once.
+    """
     for ax in axes:
         for i, (a, b) in enumerate(fallbacks):
             ax.axvspan(a, b + dt_s, color=_FALLBACK_COLOUR, alpha=0.18, lw=0,
                        label='MRAC fallback (mrac_ok = 0)' if i == 0 else None)
+        for i, (a, b) in enumerate(disengaged):
+            ax.axvspan(a, b + dt_s, color=_DISENGAGED_COLOUR, alpha=0.18, lw=0,
+                       label='augmentation disengaged (engaged = 0)' if i == 0 else None)
 
 
 def _plot_dead_zone(ax, res: SimResult) -> None:
@@ -158,11 +169,13 @@ def comparison_titles(a: SimResult, b: SimResult,
 def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
             nominal: np.ndarray | None = None,
             labels: tuple[str, str] = ('adaptive', 'baseline only'),
-            fallbacks: Sequence[tuple[float, float]] = ()) -> Path:
+            fallbacks: Sequence[tuple[float, float]] = (),
+            disengaged: Sequence[tuple[float, float]] = ()) -> Path:
     """
     Plot the four panels of the paper's Figure 3 for ``adaptive`` vs ``baseline``.
 
-    ``fallbacks``: the adaptive run's MRAC fallback intervals (s), shaded on every panel.
+    ``fallbacks``, ``disengaged``: the adaptive run's MRAC fallback and disengaged intervals
+    (s), shaded on every panel.
     """
     fig, axes = plt.subplots(4, 1, figsize=(8.0, 10.0), sharex=True, constrained_layout=True)
     a0, a1, a2, a3 = axes
@@ -183,7 +196,7 @@ def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
     a3.plot(adaptive.t, adaptive.e_norm, color='tab:purple', label='|e|')
     _plot_dead_zone(a3, adaptive)
     a3.set(ylabel='|e| (rad, rad/s)', xlabel='t (s)')
-    _shade_fallbacks(axes, fallbacks, _dt(adaptive))
+    _shade_fallbacks(axes, fallbacks, _dt(adaptive), disengaged)
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc='upper right', fontsize=8)
@@ -193,18 +206,21 @@ def figure3(adaptive: SimResult, baseline: SimResult, path: str | Path, *,
 def comparison(a: SimResult, b: SimResult, path: str | Path,
                labels: tuple[str, str] = ('run A', 'run B'),
                fallbacks: tuple[Sequence[tuple[float, float]], Sequence[tuple[float, float]]]
+               = ((), ()),
+               disengaged: tuple[Sequence[tuple[float, float]], Sequence[tuple[float, float]]]
                = ((), ())) -> Path:
     """
     Two runs side by side: alpha vs r, controls, gains and |e| (shared y per row).
 
-    ``fallbacks``: each run's MRAC fallback intervals (s), shaded in its column.
+    ``fallbacks``, ``disengaged``: each run's MRAC fallback and disengaged intervals (s),
+    shaded in its column.
     """
     fig, axes = plt.subplots(4, 2, figsize=(12.0, 9.0), sharex='col', sharey='row',
                              constrained_layout=True)
     titles = comparison_titles(a, b, labels)
     for col, (res, label) in enumerate(zip((a, b), titles)):
         ax = axes[:, col]
-        _shade_fallbacks(ax, fallbacks[col], _dt(res))
+        _shade_fallbacks(ax, fallbacks[col], _dt(res), disengaged[col])
         ax[0].plot(res.t, res.r * _DEG, 'k--', lw=0.9, label='r')
         ax[0].plot(res.t, res.alpha * _DEG, lw=1.2, label='alpha')
         ax[0].set_title(label)

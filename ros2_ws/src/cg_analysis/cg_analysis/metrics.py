@@ -114,6 +114,8 @@ class RunMetrics:
     mrac_fallbacks: list[tuple[float, float]] = field(default_factory=list)
     mrac_fallback_count: int | None = None
     mrac_fallback_time_s: float = math.nan
+    #: (t_start, t_end) of each run of samples with the augmentation disengaged (engaged 0).
+    mrac_disengaged: list[tuple[float, float]] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (JSON friendly; NaN becomes None)."""
@@ -244,6 +246,8 @@ def compute_metrics(res: SimResult, name: str = 'run', *,
         gain_drift_last_period=float(np.linalg.norm(K[-1] - K[k_back])),
         K_final=tuple(float(v) for v in K[-1]),
     )
+    if mrac_active:
+        m.mrac_disengaged = fallback_intervals(res.t, np.asarray(res.engaged) > 0.5)
     if mrac_ok is not None:
         m.mrac_fallbacks = fallback_intervals(res.t, mrac_ok)
         m.mrac_fallback_count = len(m.mrac_fallbacks)
@@ -315,6 +319,14 @@ def metrics_table(runs: list[RunMetrics], *, steps: bool = True) -> str:
         lines += ['', f'MRAC fallbacks of {m.name} (plant on baseline only, mrac_ok = 0):', '',
                   '| t start (s) | t end (s) | duration (s) |', '|---:|---:|---:|']
         for a, b in m.mrac_fallbacks:
+            lines.append(f'| {a:.3f} | {b:.3f} | {b - a + m.dt_s:.3f} |')
+    for m in runs if steps else ():
+        if not m.mrac_disengaged:
+            continue
+        lines += ['', f'Augmentation disengaged in {m.name} (MRAC inactive, engaged = 0; u_ad '
+                  'fading out, then 0):', '',
+                  '| t start (s) | t end (s) | duration (s) |', '|---:|---:|---:|']
+        for a, b in m.mrac_disengaged:
             lines.append(f'| {a:.3f} | {b:.3f} | {b - a + m.dt_s:.3f} |')
     return '\n'.join(lines) + '\n'
 

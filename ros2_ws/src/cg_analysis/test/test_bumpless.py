@@ -22,7 +22,7 @@ FADE_S = MracSettings().engage_time_s  # the default fades (1 s each way)
 
 @pytest.mark.parametrize('keep_gains', [True, False])
 def test_default_fades_are_bumpless_with_sensor_noise(keep_gains):
-    f = measure(FADE_S, keep_gains, noise=1.0, seed=3)  # a seed not looked at when tuning
+    f = measure(FADE_S, keep_gains, noise=1.0, seed=3)  # the 1 s default predates these runs
     # the transition adds at most 1.5x to the largest elevator step of the run that stays
     # engaged, over the same 2 s with the same noise (measured: 0.80-1.06x, seeds 0-4)
     assert f['off_step_vs_engaged'] <= STEP_RATIO and f['on_step_vs_engaged'] <= STEP_RATIO, f

@@ -84,6 +84,7 @@ mrac:
     disengage_time_s: 1.0
     engage_keep_gains: true
     law: paper
+    autostart: true
     dt_s: 0.001
     newest_state_only: false
     external_reference: false

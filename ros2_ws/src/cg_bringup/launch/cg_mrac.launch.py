@@ -17,6 +17,7 @@ Launch the cg-mrac node graph (full ROS 2 Jazzy install): built from cg_bringup.
 
     ros2 launch cg_bringup cg_mrac.launch.py [scenario:=fig3_aft] [cg:=0.8] [mode:=realtime]
                                              [record:=/tmp/bag] [mrac:=false] [reference:=false]
+                                             [mrac_autostart:=false]
                                              [duration_s:=60.0]
 
 The same description as the pip-path ``supervisor``: ``graph.build_params`` merges the installed
@@ -45,6 +46,7 @@ from cg_bringup import graph
 from cg_bringup.supervisor import node_environment, with_run_id
 from cg_common import exit_codes
 from cg_common.install_paths import find_executable
+from cg_common.interfaces import NODE_NAMES
 from cg_common.run_source import new_run_id
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
@@ -60,6 +62,9 @@ ARGUMENTS = {
     'mode': ('lockstep', 'time mode: lockstep or realtime'),
     'record': ('', 'bag directory to record to; empty: no recording'),
     'mrac': ('true', 'false runs the baseline alone'),
+    'mrac_autostart': ('true', 'false: the MRAC (a lifecycle node) starts configured but '
+                       'inactive: disengaged, answering u_ad = 0, until ros2 lifecycle set /mrac '
+                       'activate'),
     'reference': ('true', 'false: no reference node, the controllers take r from any '
                   '/reference publisher (your own node)'),
     'duration_s': ('', 'run length in simulation time (s); empty: the scenario value'),
@@ -162,6 +167,8 @@ def launch_setup(context, *args, **kwargs):
     sets = [f'{plant}.cg_s_start={value["cg"]}'] if value['cg'] else []
     if value['record']:
         sets.append(f'{plant}.wait_for={graph.RECORDER.name}')
+    if value['mrac_autostart'].lower() in _FALSE:
+        sets.append(f'{NODE_NAMES["mrac"]}.autostart=false')
     params = graph.build_params(
         scenario=value['scenario'] or None, sets=sets, mode=value['mode'],
         duration_s=_seconds('duration_s', value['duration_s']),

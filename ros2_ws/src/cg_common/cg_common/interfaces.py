@@ -26,8 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
-    'ADMITTED_TOPICS', 'EARLIER_FIELDS', 'Field', 'FIELD_SPECS', 'FIELDS', 'GRAPH_LEASE_S',
-    'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS',
+    'ADMITTED_TOPICS', 'BEFORE', 'EARLIER_FIELDS', 'Field', 'FIELD_SPECS', 'FIELDS',
+    'GRAPH_LEASE_S', 'GRAPH_NODES', 'MATCHED_KEY', 'NODE_NAMES', 'NodeInfo', 'QOS', 'TOPICS',
 ]
 
 
@@ -74,6 +74,8 @@ class Field:
     name: str
     unit: str
     meaning: str
+    #: What a bag recorded before the field existed (``EARLIER_FIELDS``) reads for it.
+    before: float = 0.0
 
 
 _GAIN_UNIT = '1/(rad^2 s); normalised: 1/s'
@@ -138,17 +140,24 @@ FIELD_SPECS: dict[str, tuple[Field, ...]] = {
         Field('a22_hat', '1/s', "the composite law's estimate of a22 (moment row, delta form)"),
         Field('b2_hat', '1/s^2', "the composite law's estimate of b2 (moment row, delta form)"),
         Field('change', '0/1', 'the composite law is relearning after a change'),
+        Field('engaged', '0/1', 'the augmentation is engaged (the MRAC lifecycle node is '
+              'active); 0: disengaged, u_ad fading out to 0 over disengage_time_s, the gains '
+              'held', before=1.0),
     ),
 }
 #: Topic -> the ``name`` entries of its JointState, in order (the names of ``FIELD_SPECS``).
 FIELDS: dict[str, tuple[str, ...]] = {
     topic: tuple(f.name for f in fields) for topic, fields in FIELD_SPECS.items()}
 #: The field lists before fields were appended (bags recorded then are read, the newer fields
-#: taken as 0): /plant/applied without ``elevator``, /mrac/output without ``e_dz`` .. ``change``.
+#: taken as their ``Field.before``): /plant/applied without ``elevator``, /mrac/output without
+#: ``e_dz`` .. ``change`` and without ``engaged``.
 EARLIER_FIELDS: dict[str, tuple[tuple[str, ...], ...]] = {
     '/plant/applied': (FIELDS['/plant/applied'][:7],),
-    '/mrac/output': (FIELDS['/mrac/output'][:13],),
+    '/mrac/output': (FIELDS['/mrac/output'][:13], FIELDS['/mrac/output'][:19]),
 }
+#: Topic -> what each field reads in a bag recorded before it existed (``Field.before``).
+BEFORE: dict[str, tuple[float, ...]] = {
+    topic: tuple(f.before for f in fields) for topic, fields in FIELD_SPECS.items()}
 
 #: QoS of the graph's topics: (reliability, durability, depth), one entry per topic, chosen for
 #: what the topic carries. Every topic here is per-step data or periodic health, not latched

@@ -133,7 +133,8 @@ class LawCore:
         x_ref_ss = -np.linalg.solve(bl.A_cl, bl.B_cl[:, 0])
         self.x_ref_ss = (float(x_ref_ss[0]), float(x_ref_ss[1]))
         self.k_i = DEFAULT_K_I
-        self._held = np.zeros(self.B, dtype=bool) if ops.batched else False
+        #: The gains are held (``hold_gains``: the augmentation disengaged); per scenario.
+        self.held = np.zeros(self.B, dtype=bool) if ops.batched else False
         self.set_settings(settings)
         self.reset()
         #: How often a non-finite gain made the law start over (per scenario in a batch).
@@ -188,9 +189,9 @@ class LawCore:
         """Which scenarios adapt: adaptation enabled, the MRAC on and its gains not held."""
         adapt = [s.adaptation_enabled for s in self.settings]
         if self.ops.batched:
-            self.adapt = np.array(adapt) & self._enabled & ~self._held
+            self.adapt = np.array(adapt) & self._enabled & ~self.held
         else:
-            self.adapt = adapt[0] and not self._held
+            self.adapt = adapt[0] and not self.held
         self.any_adapt = bool(np.any(self.adapt))
 
     def hold_gains(self, held) -> None:
@@ -200,8 +201,8 @@ class LawCore:
         The augmentation disengaged (``cg_mrac.engagement``): apart from ``adaptation_enabled``,
         which the user sets. A batch takes one flag per scenario.
         """
-        self._held = (np.broadcast_to(np.asarray(held, dtype=bool), (self.B,)).copy()
-                      if self.ops.batched else bool(held))
+        self.held = (np.broadcast_to(np.asarray(held, dtype=bool), (self.B,)).copy()
+                     if self.ops.batched else bool(held))
         self._update_adapt()
 
     # state ------------------------------------------------------------------------------------

@@ -185,11 +185,9 @@ class AdaptiveLaw:
 
     def start_from(self, measurement, r: float, dt_s: float, u_prev: float = 0.0) -> None:
         """
-        Start the reference model from the sensed [alpha, q] (rad, rad/s): the error is zero now.
+        Start the reference model at the sensed [alpha, q] (rad, rad/s) for r, u_prev (rad).
 
-        For a law that joins a run under way (``cg_mrac.law_core.LawCore.start_from``); ``r``
-        (rad) is the command now, ``dt_s`` (s) the sample time of the steps that follow,
-        ``u_prev`` (rad) the elevator applied over the last sample. The gains are kept.
+        ``dt_s`` (s): the sample time that follows; the gains are kept (``LawCore.start_from``).
         """
         y0, y1 = (float(v) for v in as_finite_array('measurement', measurement, (2,)))
         self.core.start_from(y0, y1, check_scalar('r', r),
@@ -199,11 +197,6 @@ class AdaptiveLaw:
     def hold_gains(self, held: bool) -> None:
         """Hold the gains (the augmentation disengaged), or let them adapt again (False)."""
         self.core.hold_gains(held)
-
-    @property
-    def gains_held(self) -> bool:
-        """Return True while ``hold_gains`` holds the gains."""
-        return bool(self.core._held)
 
     def reset_gains(self) -> tuple[str, ...]:
         """
@@ -373,10 +366,14 @@ LAWS: dict[str, type[AdaptiveLaw]] = {cls.name: cls for cls in (
 
 @dataclass(frozen=True)
 class MracNodeSettings:
-    """Which adaptive law of ``LAWS`` the MRAC node runs (its read-only ROS parameter ``law``)."""
+    """The MRAC node's read-only parameters: which law of ``LAWS`` it runs, and its start."""
 
     law: str = setting('paper', 'Adaptive law (cg_mrac.laws.LAWS)', choices=tuple(sorted(LAWS)),
                        read_only=True)
+    autostart: bool = setting(True, 'Lifecycle at start: configure and activate (engaged); '
+                              'false: configure only (inactive: answering u_ad = 0, '
+                              'disengaged, until ros2 lifecycle set /mrac activate)',
+                              read_only=True)
 
     def __post_init__(self) -> None:
         validate_settings(self)

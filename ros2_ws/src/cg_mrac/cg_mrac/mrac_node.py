@@ -15,6 +15,15 @@
 """
 The MRAC augmentor node: /plant/state + /reference -> /mrac/output (u_ad, gains, error).
 
+A managed (lifecycle) node, as ros2_control's controllers are (docs/node_graph.md, "Engage and
+disengage"): unconfigured it answers nothing; ``configure`` builds the law from the parameters
+(a refused combination leaves it unconfigured, with the reason logged); ``activate`` engages
+the augmentation and ``deactivate`` disengages it (``cg_mrac.engagement``: u_ad fades in over
+``engage_time_s`` from the sensed state, or out to exactly 0 over ``disengage_time_s`` with the
+gains held), and inactive it goes on answering every state with u_ad = 0 and ``engaged`` = 0,
+so the plant never sees it lost; ``cleanup`` drops the law; ``shutdown`` ends the process with
+exit code 0. ``autostart`` (default true) configures and activates it at start.
+
 Calls ``make_law(law, MracSettings).step`` once per sample, exactly as ``cg_sim.simulator``
 does. Every MracSettings field is a live parameter (``ros2 param set /mrac gamma_z 2.0`` acts from
 the next sample; the law's active adaptation gains, its dead zone and the adaptation flag travel
@@ -48,15 +57,17 @@ import dataclasses
 import math
 
 from cg_common.controller_node import ControllerNode
+from cg_common.errors import ParameterError
 from cg_common.interfaces import FIELDS, NODE_NAMES
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample
 from cg_common.ros_node import publisher_qos, run, subscriber_qos
 from cg_common.ros_params import SettingsParameters
-from cg_mrac.laws import law_settings, make_law
-from cg_mrac.laws import MracNodeSettings
+from cg_mrac.engagement import Engagement
+from cg_mrac.laws import AdaptiveLaw, law_settings, LAWS, make_law, MracNodeSettings
 from cg_mrac.settings import MracSettings
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
+from rclpy.lifecycle import LifecycleNodeMixin, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -68,16 +79,20 @@ __all__ = ['MracNode', 'main']
 _ELEVATOR = FIELDS['/plant/applied'].index('elevator')
 
 
-class MracNode(ControllerNode):
-    """Robust MRAC as a lock-step node with live gains and adaptation services."""
+class MracNode(ControllerNode, LifecycleNodeMixin):
+    """Robust MRAC as a managed lock-step node: live gains, engage / disengage, services."""
 
     def __init__(self) -> None:
         super().__init__(NODE_NAMES['mrac'])
+        LifecycleNodeMixin.__init__(self)  # rclpy's Node.__init__ does not chain to it
         self.node_params = SettingsParameters(self, MracNodeSettings())
         # a law with its own tuning (LAWS[law].tuning) declares it as its defaults
         self.params = SettingsParameters(self, law_settings(self.node_params.settings.law),
                                          self._on_change)
-        self.law = make_law(self.node_params.settings.law, self.params.settings)
+        #: The law and its engagement: None until configured (and after cleanup).
+        self.law: AdaptiveLaw | None = None
+        self.engagement: Engagement | None = None
+        self._engage_next = False  # activated mid-run: engage at the next sample (its y)
         self._out = self.output('/mrac/output')
         self._pub = self.create_publisher(JointState, '/mrac/output',
                                           publisher_qos('/mrac/output'))
@@ -88,17 +103,68 @@ class MracNode(ControllerNode):
         self.u_prev_missing = 0
         self.nonfinite_resets = 0
         self.rejected['/plant/applied'] = 0
-        if self.law.uses_input:
+        self._uses_input = LAWS[self.node_params.settings.law].uses_input
+        if self._uses_input:
             self.create_subscription(JointState, '/plant/applied', self._on_applied,
                                      subscriber_qos('/plant/applied'), raw=True,
                                      event_callbacks=self.unmatched.callbacks('/plant/applied'))
         self.create_service(Trigger, '~/reset_gains', self._reset_gains)
         self.create_service(SetBool, '~/set_adaptation', self._set_adaptation)
-        self.get_logger().info(f'mrac ready: law {self.law.name!r}, {self.params.settings}')
+        self.get_logger().info(f'mrac ready: law {self.node_params.settings.law!r} '
+                               '(unconfigured)')
 
+    # ---- lifecycle (rclpy.lifecycle): configure builds the law, activate engages ---------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Build the law from the parameters; a refused combination leaves it unconfigured."""
+        try:
+            law = make_law(self.node_params.settings.law, self.params.settings)
+        except ParameterError as err:
+            self.get_logger().error(f'configure refused: {err}')
+            return TransitionCallbackReturn.FAILURE
+        self.law, self.engagement = law, Engagement(law, engaged=False)
+        self.get_logger().info(f'configured: law {law.name!r}, {self.params.settings}; '
+                               'disengaged (u_ad = 0) until activated')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Engage: at once before the run's first answer, else at the next sample (fade in)."""
+        if self._answered_ns is None:
+            self.engagement = Engagement(self.law, engaged=True)
+            self.get_logger().info('activated: engaged')
+        else:
+            self._engage_next = True
+            self.get_logger().info(f'activated: engaging after t = {self._last_t_ns * 1e-9:.3f} '
+                                   f's, u_ad fading in over {self.law.settings.engage_time_s} s')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Disengage: the gains are held, u_ad fades out to 0; the node keeps answering."""
+        self._engage_next = False
+        self.engagement.disengage()
+        self.get_logger().info(f'deactivated: disengaged after t = {self._last_t_ns * 1e-9:.3f} '
+                               f's, u_ad fading out over {self.law.settings.disengage_time_s} s')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drop the law: the node answers no more (the plant flies on u_bl, 'mrac lost')."""
+        self.law = self.engagement = None
+        self._pending.clear()
+        self.get_logger().info('cleaned up: unconfigured, not answering')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """End the process with exit code 0 (``RunHooks.exit_code``)."""
+        self.law = self.engagement = None
+        self.exit_code = 0
+        self.get_logger().info('shut down')
+        return TransitionCallbackReturn.SUCCESS
+
+    # ---- samples --------------------------------------------------------------------------
     def compute(self, t_ns: int, y: np.ndarray, r: float) -> None:
-        """u_ad for the sample stamped ``t_ns``; the gains then adapt."""
-        if not self.law.uses_input:
+        """u_ad for the sample stamped ``t_ns``; the gains then adapt (unconfigured: no answer)."""
+        if self.law is None:
+            return
+        if not self._uses_input:
             self._answer(t_ns, y, r, 0.0)
             return
         while self._pending:  # a newer state: the record awaited for the older one was missed
@@ -146,7 +212,10 @@ class MracNode(ControllerNode):
 
     def _answer(self, t_ns: int, y: np.ndarray, r: float, u_prev: float) -> None:
         cfg = self.law.settings
-        if self._answered_ns is None and t_ns > 0:
+        if self._engage_next:
+            self._engage_next = False
+            self.engagement.engage(y, r, self.dt_s, u_prev)
+        elif self._answered_ns is None and t_ns > 0:
             # Joining a run under way (respawned, started late): a reference model at rest
             # while alpha holds the command would make the error, and u_ad, kick.
             self.law.start_from(y, r, self.dt_s, u_prev)
@@ -155,10 +224,11 @@ class MracNode(ControllerNode):
         resets_before = self.law.core.nonfinite_resets
         out = self.law.step(y, r, self.dt_s, u_prev)
         self._answered_ns = t_ns
-        values = (out.u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
+        u_ad = self.engagement.apply(out.u_ad, self.dt_s)  # faded while (dis)engaging
+        values = (u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
                   float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
                   out.dead_zone, float(cfg.adaptation_enabled), out.e_dz, out.K_u, *out.estimate,
-                  float(out.change))
+                  float(out.change), float(self.engagement.engaged))
         guarded = self.law.core.nonfinite_resets != resets_before  # the law's own guard fired
         finite = all(math.isfinite(v) for v in values)
         if guarded or not (finite and self._state_finite()):
@@ -196,24 +266,34 @@ class MracNode(ControllerNode):
 
     def on_new_run(self) -> None:
         """Start the law over from its initial state (zero gains, z_m = 0): a new plant run."""
-        self.law = make_law(self.node_params.settings.law, self.law.settings)
+        if self.law is not None:
+            engaged = self.engagement.engaged or self._engage_next
+            self.law = make_law(self.node_params.settings.law, self.law.settings)
+            self.engagement = Engagement(self.law, engaged=engaged)
+            self._engage_next = False
         self._applied.clear()
         self._pending.clear()
         self._answered_ns = None
 
     def _on_change(self, settings: MracSettings, changed: frozenset) -> None:
-        self.law.update_settings(**{name: getattr(settings, name) for name in changed})
+        if self.law is not None:  # unconfigured: configure takes the parameters as they are
+            self.law.update_settings(**{name: getattr(settings, name) for name in changed})
         text = ', '.join(f'{n} = {getattr(settings, n)}' for n in sorted(changed))
         self.get_logger().info(f'{text} from the sample after t = {self._last_t_ns * 1e-9:.3f} s')
         self._publish_settings(f'retuned: {text}')
 
     def _publish_settings(self, message: str) -> None:
-        values = [(f'active.{n}', getattr(self.law.settings, n))
-                  for n in self.params.names]
+        active = self.law.settings if self.law is not None else self.params.settings
+        values = [(f'active.{n}', getattr(active, n)) for n in self.params.names]
         self._diag_pub.publish(diagnostic_array(self._last_t_ns, 'mrac', DiagnosticStatus.OK,
                                                 message, values, hardware_id='mrac'))
 
     def _reset_gains(self, request: Trigger.Request, response: Trigger.Response):
+        if self.law is None:
+            response.success = False
+            response.message = ('refused: the MRAC is unconfigured (no law, no gains); '
+                                'ros2 lifecycle set /mrac configure')
+            return response
         zeroed = self.law.reset_gains()
         response.success = True
         response.message = (f"{' and '.join(zeroed)} zeroed after "
@@ -228,23 +308,51 @@ class MracNode(ControllerNode):
         response.success = result.successful
         response.message = (f"adaptation {'enabled' if request.data else 'disabled'}"
                             if result.successful else result.reason)
+        if result.successful and (self.engagement is None or not self.engagement.engaged):
+            response.message += ' (the gains are held until the MRAC is engaged: activate)'
         return response
 
     def status_values(self) -> list[tuple[str, object]]:
-        """Add the gains and the adaptation state to the status."""
+        """Add the lifecycle state, the gains and the adaptation state to the status."""
+        if self.law is None:
+            return [('law', self.node_params.settings.law), ('lifecycle', 'unconfigured'),
+                    ('engaged', False)]
         st = self.law.state
+        head = [('lifecycle', 'active' if self.engagement.engaged or self._engage_next
+                 else 'inactive'), ('engaged', self.engagement.engaged)]
         est = ([('K_u', st.K_u)] + list(zip(('a21_hat', 'a22_hat', 'b2_hat'), st.estimate))
                if self.law.composite else [])
-        return [('law', self.law.name), ('K_alpha', float(st.K_z[0])),
-                ('K_alphadot', float(st.K_z[1])), ('K_r', float(st.K_r))] + est + [
-                ('adaptation_enabled', self.law.settings.adaptation_enabled),
-                ('nonfinite_resets', self.nonfinite_resets)] + (
-                    [('u_prev_missing', self.u_prev_missing)] if self.law.uses_input else [])
+        gains = [('K_alpha', float(st.K_z[0])), ('K_alphadot', float(st.K_z[1])),
+                 ('K_r', float(st.K_r))]
+        return [('law', self.law.name)] + head + gains + est + [
+            ('adaptation_enabled', self.law.settings.adaptation_enabled),
+            ('nonfinite_resets', self.nonfinite_resets)] + (
+                [('u_prev_missing', self.u_prev_missing)] if self.law.uses_input else [])
+
+
+def _started() -> MracNode:
+    """
+    Create the node and take it through configure and (``autostart``) activate.
+
+    At start a refused configuration is bad parameters (exit code 2, one line), as for any node.
+    """
+    node = MracNode()
+    try:
+        node.trigger_configure()
+        if node.law is None:
+            raise ParameterError(f'mrac: configure refused (see the log above); law '
+                                 f'{node.node_params.settings.law!r}')
+        if node.node_params.settings.autostart:
+            node.trigger_activate()
+    except BaseException:
+        node.destroy_node()
+        raise
+    return node
 
 
 def main(args: list[str] | None = None) -> None:
     """Entry point ``mrac_node``."""
-    raise SystemExit(run(MracNode, args))
+    raise SystemExit(run(_started, args))
 
 
 if __name__ == '__main__':

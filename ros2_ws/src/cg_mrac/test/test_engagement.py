@@ -66,13 +66,13 @@ def test_disengaged_gains_are_held_and_adapt_again_once_engaged(name):
         law.step(y, r, DT, 0.01)
     eng.disengage()
     held = law.state
-    assert law.gains_held
+    assert law.core.held
     for _ in range(50):
         law.step(y * 1.5, r, DT, 0.01)
     for f in ('K_z', 'K_r', 'K_i', 'K_u'):
         np.testing.assert_array_equal(getattr(law.state, f), getattr(held, f))
     eng.engage(y * 1.5, r, DT, 0.01)
-    assert not law.gains_held
+    assert not law.core.held
     np.testing.assert_allclose(law.step(y * 1.5, r, DT, 0.01).e, 0.0, atol=1e-15)
 
 
