@@ -230,7 +230,7 @@ def test_ros2_lifecycle_disengages_and_engages_the_mrac(graph):
     """
     README "Engage / disengage": the real ``ros2 lifecycle`` CLI against the MRAC node.
 
-    deactivate: /mrac/output carries engaged 0 and, once the 1 s fade is over, u_ad 0; activate:
+    deactivate: /mrac/output carries engaged 0 and, once the 5 s fade is over, u_ad 0; activate:
     engaged 1 again. The MRAC is a lifecycle node among the graph's nodes.
     """
     assert '/mrac' in ros2('lifecycle', 'nodes').stdout.split()

@@ -28,9 +28,11 @@ sensor noise (``--noise``, the study's ``NOISE_STD`` multiple) the 2 s before a 
 the noise's steps; without it, a converged plateau holds almost none (about 1e-7 rad), so the
 figures also give the step in rad and the square wave's own edge step as the scale, and the
 ratio to the largest step of the run that stays engaged over the same 2 s (the same noise): what
-the transition itself adds.
+the transition itself adds; and the transient in alpha, max |alpha - alpha of the run that stays
+engaged| over the 5 s from the transition: the baseline's integral takes over (or gives back)
+the share u_ad carried, so a longer fade makes it smaller.
 
-    ./run.sh exec python -m cg_analysis.bumpless [--fades 0 0.5 1 2] [--noise 1 --seeds 5]
+    ./run.sh exec python -m cg_analysis.bumpless [--fades 0 1 5 10] [--noise 1 --seeds 5]
         [--figure PATH]
 """
 from __future__ import annotations
@@ -107,7 +109,7 @@ def _recovery_s(res: SimResult, bound: float, t_on: float) -> float:
     for t0 in starts:
         w = _window(res, t0, t0 + half)
         if np.sqrt(np.mean(err[w] ** 2)) > bound:
-            over = t0 + half - t_on
+            over = float(t0 + half - t_on)
     return over
 
 
@@ -117,7 +119,8 @@ def measure(fade_s: float, keep_gains: bool, *, law: str = RECOMMENDED_LAW, nois
     sc = scenario(fade_s, keep_gains, law=law, noise=noise, seed=seed)
     res = simulate(sc)
     bl = simulate(sc.replace(mrac_enabled=False))
-    steady = _steps(simulate(sc.replace(mrac_schedule=())))  # no transition, the same noise
+    engaged = simulate(sc.replace(mrac_schedule=()))  # no transition, the same noise
+    steady = _steps(engaged)
     steps = _steps(res)
     out: dict[str, Any] = {'law': law, 'fade_s': fade_s, 'keep_gains': keep_gains,
                            'noise': noise, 'seed': seed}
@@ -130,6 +133,9 @@ def measure(fade_s: float, keep_gains: bool, *, law: str = RECOMMENDED_LAW, nois
         # against the run that stays engaged, over the same 2 s: what the transition adds
         out[f'{name}_step_vs_engaged'] = during / float(
             steady[_window(res, t, t + STEP_WINDOW_S)].max())
+        # the transient in alpha: off the run that stays engaged, over the 5 s from it
+        w = _window(res, t, t + PERIOD_S / 4.0)
+        out[f'{name}_alpha_dev'] = float(np.abs(res.alpha[w] - engaged.alpha[w]).max())
     # the scale of the loop's own steps: the square wave's edge in the period before
     out['edge_step_rad'] = float(steps[_window(res, T_OFF_S - PERIOD_S, T_OFF_S)].max())
     off = _window(res, T_OFF_S, T_ON_S)
@@ -175,7 +181,7 @@ def _figure(path: str, fades: Sequence[float]) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the figures of each fade time and gain choice as JSON lines; optionally plot."""
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[1].split('\n')[0])
-    p.add_argument('--fades', type=float, nargs='+', default=[0.0, 0.5, 1.0, 2.0],
+    p.add_argument('--fades', type=float, nargs='+', default=[0.0, 1.0, 5.0, 10.0],
                    help='fade times to fly (s)')
     p.add_argument('--law', default=RECOMMENDED_LAW)
     p.add_argument('--noise', type=float, default=0.0,
@@ -189,7 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(json.dumps(measure(fade, keep, law=a.law, noise=a.noise, seed=seed)),
                       flush=True)
     if a.figure:
-        _figure(a.figure, [f for f in a.fades if f in (0.0, 1.0)] or a.fades[:1])
+        _figure(a.figure, [f for f in a.fades if f in (0.0, 5.0)] or a.fades[:1])
     return 0
 
 

@@ -80,8 +80,8 @@ mrac:
     model_tolerance: 0.02
     prior_weight: 30.0
     estimate_margin: 0.5
-    engage_time_s: 1.0
-    disengage_time_s: 1.0
+    engage_time_s: 5.0
+    disengage_time_s: 5.0
     engage_keep_gains: true
     law: paper
     autostart: true

@@ -114,10 +114,10 @@ class MracSettings:
     estimate_margin: float = setting(0.5, 'Composite law: the estimate is kept within the '
                                      'forward-aft envelope of (a21, a22, b2) widened by this '
                                      'fraction of its span on each side', lo=0.0, hi=100.0)
-    engage_time_s: float = setting(1.0, 'Engaging the augmentation: u_ad fades in from 0 over '
+    engage_time_s: float = setting(5.0, 'Engaging the augmentation: u_ad fades in from 0 over '
                                    'this time (0: at once); the reference model starts from '
                                    'the sensed state', unit='s', lo=0.0, hi=60.0)
-    disengage_time_s: float = setting(1.0, 'Disengaging the augmentation: u_ad fades out to '
+    disengage_time_s: float = setting(5.0, 'Disengaging the augmentation: u_ad fades out to '
                                       'exactly 0 over this time (0: at once); the gains are '
                                       'held from the start of the fade', unit='s', lo=0.0,
                                       hi=60.0)
