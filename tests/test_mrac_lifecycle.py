@@ -25,7 +25,7 @@ from __future__ import annotations
 from cg_bringup.graph import build_params
 from cg_sim.scenario import SCENARIOS
 from cg_sim.simulator import simulate
-from graph_helpers import NodeProcesses, Probe, PROBE_NAME, wait_until
+from graph_helpers import bag_columns, NodeProcesses, Probe, PROBE_NAME, Supervised, wait_until
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
@@ -97,7 +97,7 @@ def test_disengage_and_engage_in_lockstep_are_simulate_with_those_times(tmp_path
     assert 25.0 <= k_off * DT < k_on * DT, (k_off, k_on)
     assert 'deactivated: disengaged' in mrac_log and 'activated: engaging' in mrac_log
     sim = simulate(scenario.replace(mrac_schedule=((k_off * DT, False), (k_on * DT, True))))
-    np.testing.assert_array_equal(t, np.arange(scenario.n_steps) * DT * S)
+    np.testing.assert_array_equal(t, np.arange(scenario.n_steps) * scenario.plant.dt_ns)
     assert np.max(np.abs(alpha - sim.alpha)) == 0.0
     fade = int(round(scenario.mrac.disengage_time_s / DT))
     assert np.all(u_ad[k_off + fade + 1:k_on] == 0.0)
@@ -157,3 +157,43 @@ def test_a_refused_configuration_at_start_is_exit_2_with_one_line(tmp_path):
     assert code == 2, log
     assert "configure refused: law 'composite' adapts on the integrator-aware error" in log, log
     assert 'Traceback' not in log, log
+
+
+@pytest.mark.timeout(600)
+def test_disengage_and_engage_in_real_time_with_the_recorder(tmp_path):
+    """
+    Real time at 100 Hz under the supervisor, recorded: the bag holds the transitions.
+
+    Deactivated mid-plateau (t >= 5 s) and activated mid-plateau (t >= 25 s): the bag's
+    /mrac/output has engaged 0 over one stretch, /plant/applied u_ad is exactly 0 from the end
+    of the fade to the engage, the plant never lost the MRAC, and alpha stays within the
+    baseline-only envelope of the run (in real time the inputs are held, not exact).
+    """
+    bag = tmp_path / 'bag'
+    probe = Probe(('/plant/applied',))
+    try:
+        with Supervised(tmp_path / 'log', '--scenario', 'fig3_aft', '--set', f'plant.dt_s={DT}',
+                        '--set', 'mrac.law=composite', '--mode', 'realtime', '--duration-s',
+                        '40', '--record', str(bag)) as sup:
+            wait_until(lambda: probe.last_stamp('/plant/applied') >= 5 * S, 120, 't = 5 s')
+            assert _change(probe, Transition.TRANSITION_DEACTIVATE)
+            wait_until(lambda: probe.last_stamp('/plant/applied') >= 25 * S, 120, 't = 25 s')
+            assert _change(probe, Transition.TRANSITION_ACTIVATE)
+            code = sup.wait(180)
+            text, plant_log = sup.text(), sup.node_log('plant')
+    finally:
+        probe.close()
+    assert code == 0, text
+    assert 'mrac lost' not in plant_log, plant_log
+    t_m, mrac, _ = bag_columns(bag, '/mrac/output')
+    t, applied, _ = bag_columns(bag, '/plant/applied')
+    off = np.flatnonzero(mrac['engaged'] == 0.0)
+    assert off.size > 0 and np.all(np.diff(off) == 1), off
+    t_off, t_on = t_m[off[0]], t_m[off[-1]] + int(DT * S)
+    assert 5 * S <= t_off < 10 * S and 25 * S <= t_on < 30 * S, (t_off, t_on)
+    fade_ns = int(_scenario(1.0).mrac.disengage_time_s * S)
+    quiet = (t > t_off + fade_ns + int(0.1 * S)) & (t < t_on)
+    assert quiet.sum() > 500 and np.all(applied['u_ad'][quiet] == 0.0)
+    assert np.all(applied['mrac_ok'] == 1.0)
+    envelope = np.max(np.abs(simulate(_scenario(40.0).replace(mrac_enabled=False)).alpha))
+    assert np.max(np.abs(applied['alpha_true'])) <= envelope + 0.002, envelope

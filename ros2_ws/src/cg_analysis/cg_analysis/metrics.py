@@ -247,7 +247,8 @@ def compute_metrics(res: SimResult, name: str = 'run', *,
         K_final=tuple(float(v) for v in K[-1]),
     )
     if mrac_active:
-        m.mrac_disengaged = fallback_intervals(res.t, np.asarray(res.engaged) > 0.5)
+        # disengaged: engaged exactly 0; a sample without /mrac/output (NaN) is not one
+        m.mrac_disengaged = fallback_intervals(res.t, ~(np.asarray(res.engaged) == 0.0))
     if mrac_ok is not None:
         m.mrac_fallbacks = fallback_intervals(res.t, mrac_ok)
         m.mrac_fallback_count = len(m.mrac_fallbacks)
