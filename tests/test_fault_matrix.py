@@ -752,7 +752,9 @@ def test_item4_a_state_stamped_behind_in_a_real_graph_is_stale_and_changes_nothi
     """A state of this run stamped 0.5 s behind (graph QoS): stale, counted, the run exact."""
     from cg_common.ros_node import publisher_qos
 
-    scenario = _scenario(10.0)
+    # 20 s: after the second stale state (t = 6 s) the run lasts long enough for the nodes'
+    # 1 s periodic status to report it (a 10 s lock-step run could end before that status)
+    scenario = _scenario(20.0)
     bag = tmp_path / 'bag'
     sent = {'n': 0}
 
@@ -776,7 +778,7 @@ def test_item4_a_state_stamped_behind_in_a_real_graph_is_stale_and_changes_nothi
 
     probe = Probe((), name='intruder', setup=setup)
     try:
-        with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '10', '--record', str(bag),
+        with Supervised(tmp_path / 'log', *ARGS, '--duration-s', '20', '--record', str(bag),
                         '--set', 'plant.wait_for=intruder') as sup:
             code = sup.wait(240)
             text = sup.text()

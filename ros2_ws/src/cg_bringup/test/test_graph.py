@@ -154,7 +154,8 @@ def test_launch_file_starts_what_the_supervisor_starts(monkeypatch):
     assert {'scenario', 'cg', 'mode', 'record'} <= declared
     opaque = [e for e in entities if type(e).__name__ == 'OpaqueFunction'][0]
     context = {'scenario': 'cg_drift', 'cg': '0.25', 'mode': 'realtime', 'record': '',
-               'mrac': 'true', 'reference': 'true', 'duration_s': '', 'end_with_plant': 'true'}
+               'mrac': 'true', 'reference': 'true', 'duration_s': '', 'end_with_plant': 'true',
+               'mrac_autostart': 'true'}
     actions = opaque.kwargs['function'](context)
     expected = graph.build_params(scenario='cg_drift', sets=['plant.cg_s_start=0.25'],
                                   mode='realtime')
@@ -191,6 +192,12 @@ def test_launch_file_starts_what_the_supervisor_starts(monkeypatch):
     params = graph.load_params(made['nodes'][0]['parameters'][0])
     assert params['plant']['ros__parameters']['reference_enabled'] is False
     assert params['mrac']['ros__parameters']['external_reference'] is True
+    # mrac_autostart:=false: the MRAC starts configured and inactive (its autostart parameter).
+    made['nodes'].clear()
+    opaque.kwargs['function']({**context, 'mrac_autostart': 'false'})
+    params = graph.load_params(made['nodes'][0]['parameters'][0])
+    assert params['mrac']['ros__parameters']['autostart'] is False
+    assert loaded['mrac']['ros__parameters']['autostart'] is True
     # A bad number names the argument.
     with pytest.raises(ValueError, match='duration_s'):
         opaque.kwargs['function']({**context, 'duration_s': 'abc'})
@@ -211,7 +218,8 @@ def test_launch_file_finds_the_plant_by_its_role_not_its_place(monkeypatch):
               if type(e).__name__ == 'OpaqueFunction'][0]
     opaque.kwargs['function']({'scenario': '', 'cg': '0.4', 'mode': 'lockstep',
                                'record': '/tmp/bag', 'mrac': 'true', 'reference': 'true',
-                               'duration_s': '1.0', 'end_with_plant': 'true'})
+                               'duration_s': '1.0', 'end_with_plant': 'true',
+                               'mrac_autostart': 'true'})
     assert [n['name'] for n in made['nodes']][:2] == [graph.RECORDER.name, plant.name]
     params = graph.load_params(made['nodes'][1]['parameters'][0])
     assert params[plant.name]['ros__parameters']['wait_for'] == graph.RECORDER.name
