@@ -139,7 +139,7 @@ def test_disk_full_is_one_line_exit_6_and_a_readable_bag(tiny_disk: Path):
 
 
 #: Attempts of the test below, each on a fresh disk. Known intermittent (2026-12-20: 2 of 6 runs
-#: of this file on d399150, 5 of 9 on 0a149b7; none in the two fresh-clone runs before): the
+#: of this file on d399150, 6 of 8 on 0a149b7; passed in the fresh-clone run of d399150): the
 #: recorder logs "the bag could not be finished either (ENOSPC) ... run reindex on it", the
 #: documented fallback, instead of finishing the bag. Cause not found yet; every attempt failing
 #: fails the test.
