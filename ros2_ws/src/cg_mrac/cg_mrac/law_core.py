@@ -231,26 +231,22 @@ class LawCore:
         at the sensed [alpha, q] and ``u_prev``, its baseline reference at rest for ``r`` and
         its integral at zero, the nominal loop's equilibrium; the error integral and the
         filters start from the signals of now. The gains and the estimate are kept. ``dt_s``:
-        the sample time the law is stepped at.
+        the sample time the law is stepped at. Scalars (the node's law, ``SCALAR``) only.
         """
         z1d = self.T10 * y0 + self.T11 * y1
         z1 = z1d + self.b_force * u_prev if self.cls.uses_input else z1d
         if self.cls.nominal_reference:
             _, _, g1 = self._nominal_loop(dt_s)
-            nom = [y0, y1, 0.0 * y0, self.x_ref_ss[0] * r, self.x_ref_ss[1] * r, u_prev]
-            self.nominal = [v + 0.0 * y0 for v in nom]
-            self.zeta_prev = [y0 + 0.0, y1 + 0.0]
-            self.z_m0 = y0 + 0.0
+            self.nominal = [y0, y1, 0.0, self.x_ref_ss[0] * r, self.x_ref_ss[1] * r, u_prev]
+            self.zeta_prev = [y0, y1]
+            self.z_m0 = y0
             self.z_m1 = g1[0] * y0 + g1[1] * y1 + g1[5] * u_prev
         else:
-            self.z_m0, self.z_m1 = y0 + 0.0, z1 + 0.0
-        self.e_I = 0.0 * y0
-        if self.cls.composite:
-            last = -(self.K0 * y0 + self.K1 * y1) + self.F * r  # u_bl with a zero integral
-        else:
-            last = r + 0.0 * y0
-        self.filt = [0.0 * y0, 0.0 * y0, 0.0 * y0, y0 + 0.0, z1d + 0.0 if self.cls.composite
-                     else z1 + 0.0, last]
+            self.z_m0, self.z_m1 = y0, z1
+        self.e_I = 0.0
+        # u_bl with a zero integral (composite), else r: the last regressor entry
+        last = -(self.K0 * y0 + self.K1 * y1) + self.F * r if self.cls.composite else r
+        self.filt = [0.0, 0.0, 0.0, y0, z1d if self.cls.composite else z1, last]
 
     def reset_gains(self) -> None:
         """Zero the gains (and what the estimator learnt), keeping the reference model running."""
