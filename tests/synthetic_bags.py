@@ -63,7 +63,8 @@ def _values(res: SimResult, k: int, ok: bool) -> dict[str, list[float]]:
     return {
         '/plant/state': [res.y_alpha[k], res.y_q[k]],
         '/plant/applied': [res.u_bl[k] + u_ad, res.u_bl[k], u_ad, res.alpha[k], res.q[k],
-                           res.s[k], float(ok), res.u_bl[k] + u_ad],  # elevator: no servo
+                           res.s[k], float(ok), res.u_bl[k] + u_ad,  # elevator: no servo
+                           float(ok and res.engaged[k])],
         '/reference': [res.r[k]],
         '/baseline/output': [res.u_bl[k], res.y_ref[k], 0.0],
         '/mrac/output': [res.u_ad[k], res.K_z[k, 0], res.K_z[k, 1], res.K_r[k], res.e[k, 0],

@@ -48,8 +48,13 @@ def test_mrac_killed_then_restarted_falls_back_and_recovers(tmp_path):
             wait_until(lambda: probe.find_status('plant', 'mrac back') is not None, 120,
                        "the plant's 'mrac back' status")
             t_back = probe.last_stamp('/plant/applied')
-            wait_until(lambda: probe.last_stamp('/plant/applied') > t_back + S // 2, 60,
-                       'steps after the recovery')
+            # The restarted MRAC starts its reference model from the measured state, so on a
+            # settled plateau its error stays inside the dead zone and u_ad is exactly 0 until
+            # the square wave's next edge (every 10 s): run 2 s past that edge.
+            edge = (t_back // (10 * S) + 1) * 10 * S
+            wait_until(lambda: probe.last_stamp('/plant/applied') > max(t_back + S // 2,
+                                                                        edge + 2 * S),
+                       120, 'steps 2 s past the edge after the recovery')
             assert graph.procs['plant'].poll() is None, graph.log('plant')
             adapt_off = probe.call(SetBool, '/mrac/set_adaptation', SetBool.Request(data=False))
             t_off = probe.last_stamp('/mrac/output')

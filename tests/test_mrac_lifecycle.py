@@ -86,6 +86,8 @@ def test_disengage_and_engage_in_lockstep_are_simulate_with_those_times(tmp_path
         t, alpha = probe.column('/plant/applied', 'alpha_true')
         _, u_ad = probe.column('/plant/applied', 'u_ad')
         _, ok = probe.column('/plant/applied', 'mrac_ok')
+        _, plant_engaged = probe.column('/plant/applied', 'mrac_engaged')
+        _, adapting = probe.column('/mrac/output', 'adapting')
     finally:
         probe.close()
     assert code == 0, plant_log
@@ -93,6 +95,9 @@ def test_disengage_and_engage_in_lockstep_are_simulate_with_those_times(tmp_path
     assert np.all(ok == 1.0)
     off = np.flatnonzero(engaged == 0.0)
     assert off.size > 0 and np.all(np.diff(off) == 1), off
+    # The plant reports the engaged flag of the answer it applied; disengaged, nothing adapts.
+    np.testing.assert_array_equal(plant_engaged, engaged[np.searchsorted(t_m, t)])
+    assert np.all(adapting[off] == 0.0) and np.all(adapting[off[-1] + 1:] == 1.0)
     k_off, k_on = int(t_m[off[0]] // (DT * S)), int(t_m[off[-1]] // (DT * S)) + 1
     assert 25.0 <= k_off * DT < k_on * DT, (k_off, k_on)
     assert 'deactivated: disengaged' in mrac_log and 'activated: engaging' in mrac_log
@@ -123,6 +128,9 @@ def test_autostart_false_answers_disengaged_until_activated_and_refusals_are_cle
             _, u_ad = probe.column('/plant/applied', 'u_ad')
             _, engaged = probe.column('/mrac/output', 'engaged')
             assert np.all(u_ad == 0.0) and np.all(engaged == 0.0)
+            _, ok = probe.column('/plant/applied', 'mrac_ok')
+            _, plant_engaged = probe.column('/plant/applied', 'mrac_engaged')
+            assert np.all(ok == 1.0) and np.all(plant_engaged == 0.0)  # answering: not lost
             assert _change(probe, Transition.TRANSITION_ACTIVATE)
             t_now = probe.last_stamp('/plant/applied') * 1e-9
             _wait_t(probe, t_now + 5.0)

@@ -105,6 +105,9 @@ FIELD_SPECS: dict[str, tuple[Field, ...]] = {
         Field('elevator', 'rad', 'what an elevator position sensor reads at t_{k+1}: the '
               "servo's deflection when the servo is on, else u; the input-aware laws take it "
               'as u_{k-1}'),
+        Field('mrac_engaged', '0/1', "the MRAC's /mrac/output engaged flag of the u_ad applied "
+              '(1 engaged; 0 disengaged or fading out, or mrac_ok 0: the MRAC lost)',
+              before=1.0),
     ),
     '/reference': (
         Field('r', 'rad', 'alpha command r_k'),
@@ -130,7 +133,8 @@ FIELD_SPECS: dict[str, tuple[Field, ...]] = {
               '0 for the laws without K_r (alpha_only, integral and their normalised forms)'),
         Field('dead_zone', _ERROR_UNIT, 'the level the dead-zone test compares e_dz with: '
               'epsilon, or epsilon_n m + floor for the normalised laws (m of that sample)'),
-        Field('adapting', '0/1', 'adaptation_enabled (0: gains frozen)'),
+        Field('adapting', '0/1', 'the gains adapt: adaptation_enabled and engaged (0: gains '
+              'held)'),
         Field('e_dz', _ERROR_UNIT, 'the error norm the dead-zone test takes: |e|, or '
               'sqrt(e-bar^T P-bar e-bar) with error_model integral, of the low-passed error '
               'when adapt_filter_tau_s > 0'),
@@ -149,10 +153,10 @@ FIELD_SPECS: dict[str, tuple[Field, ...]] = {
 FIELDS: dict[str, tuple[str, ...]] = {
     topic: tuple(f.name for f in fields) for topic, fields in FIELD_SPECS.items()}
 #: The field lists before fields were appended (bags recorded then are read, the newer fields
-#: taken as their ``Field.before``): /plant/applied without ``elevator``, /mrac/output without
-#: ``e_dz`` .. ``change`` and without ``engaged``.
+#: taken as their ``Field.before``): /plant/applied without ``elevator`` and without
+#: ``mrac_engaged``, /mrac/output without ``e_dz`` .. ``change`` and without ``engaged``.
 EARLIER_FIELDS: dict[str, tuple[tuple[str, ...], ...]] = {
-    '/plant/applied': (FIELDS['/plant/applied'][:7],),
+    '/plant/applied': (FIELDS['/plant/applied'][:7], FIELDS['/plant/applied'][:8]),
     '/mrac/output': (FIELDS['/mrac/output'][:13], FIELDS['/mrac/output'][:19]),
 }
 #: Topic -> what each field reads in a bag recorded before it existed (``Field.before``).

@@ -68,6 +68,18 @@ class Engagement:
         self.law.start_from(measurement, r, dt_s, u_prev)
         self.law.hold_gains(False)
 
+    def join(self, measurement, r: float, dt_s: float, u_prev: float = 0.0) -> None:
+        """
+        Join a run under way (a respawned or late MRAC): start from the sensed state, fade in.
+
+        Arguments as ``engage``. The reference model starts from the measurement (a model at
+        rest while alpha holds the command would make the error, and u_ad, kick); engaged, u_ad
+        fades in over ``engage_time_s`` as at any engage.
+        """
+        self.law.start_from(measurement, r, dt_s, u_prev)
+        if self.engaged:
+            self.level = 0.0
+
     def disengage(self) -> None:
         """Disengage from this sample on: the gains are held, u_ad fades out (no-op if not)."""
         if not self.engaged:

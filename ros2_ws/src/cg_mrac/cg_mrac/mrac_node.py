@@ -216,19 +216,21 @@ class MracNode(ControllerNode, LifecycleNodeMixin):
             self._engage_next = False
             self.engagement.engage(y, r, self.dt_s, u_prev)
         elif self._answered_ns is None and t_ns > 0:
-            # Joining a run under way (respawned, started late): a reference model at rest
-            # while alpha holds the command would make the error, and u_ad, kick.
-            self.law.start_from(y, r, self.dt_s, u_prev)
+            # Joining a run under way (respawned, started late): an engage, without a kick.
+            self.engagement.join(y, r, self.dt_s, u_prev)
             self.get_logger().info(f'joined the run at t = {t_ns * 1e-9:.3f} s: the reference '
-                                   'model starts from the sensed state')
+                                   'model starts from the sensed state'
+                                   + (f', u_ad fading in over {cfg.engage_time_s} s'
+                                      if self.engagement.engaged else ''))
         resets_before = self.law.core.nonfinite_resets
         out = self.law.step(y, r, self.dt_s, u_prev)
         self._answered_ns = t_ns
         u_ad = self.engagement.apply(out.u_ad, self.dt_s)  # faded while (dis)engaging
         values = (u_ad, out.K_z[0], out.K_z[1], out.K_r, out.e[0], out.e[1], out.e_norm,
                   float(out.in_deadzone), float(out.projecting), out.gain_z, out.gain_r,
-                  out.dead_zone, float(cfg.adaptation_enabled), out.e_dz, out.K_u, *out.estimate,
-                  float(out.change), float(self.engagement.engaged))
+                  out.dead_zone, float(cfg.adaptation_enabled and self.engagement.engaged),
+                  out.e_dz, out.K_u, *out.estimate, float(out.change),
+                  float(self.engagement.engaged))
         guarded = self.law.core.nonfinite_resets != resets_before  # the law's own guard fired
         finite = all(math.isfinite(v) for v in values)
         if guarded or not (finite and self._state_finite()):

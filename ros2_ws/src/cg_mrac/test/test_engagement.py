@@ -57,6 +57,19 @@ def test_engage_fades_in_and_zero_time_is_at_once():
                                [0.0, 0.25, 0.5, 0.75, 1.0, 1.0])
 
 
+def test_joining_a_run_starts_from_the_sensed_state_and_fades_in():
+    law = _law(engage_time_s=0.03)
+    eng = Engagement(law)
+    eng.join([0.05, 0.0], 0.05, DT)
+    out = law.step([0.05, 0.0], 0.05, DT, 0.0)
+    assert out.e_norm == 0.0  # the reference model starts at the sensed alpha: no error
+    np.testing.assert_allclose([eng.apply(1.0, DT) for _ in range(5)],
+                               [0.0, 1 / 3, 2 / 3, 1.0, 1.0])
+    idle = Engagement(_law(), engaged=False)
+    idle.join([0.05, 0.0], 0.05, DT)  # an inactive MRAC joins disengaged: nothing applied
+    assert not idle.engaged and idle.apply(1.0, DT) == 0.0
+
+
 @pytest.mark.parametrize('name', sorted(LAWS))
 def test_disengaged_gains_are_held_and_adapt_again_once_engaged(name):
     law = _law(name)

@@ -35,7 +35,7 @@ from cg_common.cdr_vector import encode_time_message
 from cg_common.deadline import Tick
 from cg_common.entry import stop_signal
 from cg_common.exit_codes import EXIT_BASELINE_LOST, EXIT_GRAPH_INCOMPLETE, EXIT_OTHER_GRAPH
-from cg_common.interfaces import NODE_NAMES
+from cg_common.interfaces import FIELDS, NODE_NAMES
 from cg_common.node_settings import RunIdSettings
 from cg_common.ros_messages import diagnostic_array, MessageError, read_sample, VectorWriter
 from cg_common.ros_node import (admitted, publisher_qos, run, RunHooks, subscriber_qos,
@@ -51,6 +51,7 @@ from cg_plant.start_gate import (domain_text, GHOST_GRACE_S, INCOMPLETE, OTHER_G
                                  StartGate)
 from cg_plant.watchdog import InputWatch, StallWatch, WATCHDOG_PERIOD_S
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -62,6 +63,7 @@ __all__ = ['EXIT_BASELINE_LOST', 'EXIT_GRAPH_INCOMPLETE', 'EXIT_OTHER_GRAPH', 'P
 #: At the run's end the plant waits up to this long per publisher for every subscriber's
 #: acknowledgement (one heartbeat, 50 ms with config/fastdds_graph.xml, when nothing was lost).
 DRAIN_ACK_S = 1.0
+_ENGAGED = FIELDS['/mrac/output'].index('engaged')
 
 
 def _locked(method):
@@ -97,6 +99,7 @@ class PlantNode(Node, RunHooks):
         self._stall = StallWatch()  # gaps of the watchdog timer: the plant stalled
         self._good_bl = 0.0                # last good values (ZOH in real time, stand-in)
         self._good_ad = 0.0
+        self._good_engaged = True          # the MRAC's engaged flag of its last good answer
         self._mrac = 'ok' if run_cfg.mrac_enabled else 'disabled'
         self.rejected = {'/baseline/output': 0, '/mrac/output': 0}
         self.foreign = {'/baseline/output': 0, '/mrac/output': 0}
@@ -179,13 +182,13 @@ class PlantNode(Node, RunHooks):
 
     # ---- inputs -----------------------------------------------------------------------
     def _read(self, topic: str, data: bytes,
-              last_good: float) -> tuple[int | None, float, bool]:
+              last_good: float) -> tuple[int | None, float, bool, np.ndarray | None]:
         """
-        Return (stamp, first value, valid) of an input of this run; stamp None if it is not one.
+        Return (stamp, first value, valid, values) of an input of this run (stamp None if not).
 
-        A malformed input of this run gives its stamp, ``last_good`` (it stands in) and
-        valid False; an input of another run (foreign) or without a readable stamp gives stamp
-        None.
+        A malformed input of this run gives its stamp, ``last_good`` (it stands in), valid
+        False and values None; an input of another run (foreign) or without a readable stamp
+        gives stamp None.
         """
         try:
             t_ns, frame_id, values = read_sample(topic, data)
@@ -193,21 +196,21 @@ class PlantNode(Node, RunHooks):
         except MessageError as err:
             if err.frame_id is not None and err.frame_id != self.run_id:
                 self.foreign[topic] += 1
-                return None, last_good, False
+                return None, last_good, False, None
             self.rejected[topic] += 1
             self.get_logger().warn(f'rejected message #{self.rejected[topic]} on {topic}: {err}; '
                                    f'holding {last_good}', throttle_duration_sec=1.0)
-            return err.t_ns, last_good, False
+            return err.t_ns, last_good, False, None
         if frame_id != self.run_id:
             self.foreign[topic] += 1
             self.get_logger().warn(f'{topic}: sample of another run ({frame_id!r}, this run '
                                    f'{self.run_id!r}) ignored', throttle_duration_sec=1.0)
-            return None, last_good, False
-        return t_ns, value, True
+            return None, last_good, False, None
+        return t_ns, value, True, values
 
     @_locked
     def _on_baseline(self, data: bytes) -> None:
-        t_ns, value, valid = self._read('/baseline/output', data, self._good_bl)
+        t_ns, value, valid, _ = self._read('/baseline/output', data, self._good_bl)
         if t_ns is None:
             return
         self._good_bl = value
@@ -223,10 +226,12 @@ class PlantNode(Node, RunHooks):
 
     @_locked
     def _on_mrac(self, data: bytes) -> None:
-        t_ns, value, valid = self._read('/mrac/output', data, self._good_ad)
+        t_ns, value, valid, values = self._read('/mrac/output', data, self._good_ad)
         if t_ns is None:
             return
         self._good_ad = value
+        if values is not None:  # an inactive MRAC answers u_ad = 0, engaged = 0: not a fault
+            self._good_engaged = bool(values[_ENGAGED] > 0.5)
         # Only a valid u_ad shows the MRAC alive (an MRAC that sends only NaN is lost).
         self._answered(self._ad, valid)
         if self.realtime:
@@ -268,7 +273,7 @@ class PlantNode(Node, RunHooks):
         applied = self.plant.step(u_bl + u_ad)
         record = self._applied.fill(
             t_ns, (applied.u_applied, u_bl, u_ad, x[0], x[1], applied.s, float(mrac_ok),
-                   applied.elevator))
+                   applied.elevator, float(mrac_ok and self._good_engaged)))
         if self.k >= self.n_steps:
             self._pub_applied.publish(record)
             self._finish(0, f'run complete: {self.n_steps} steps')

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A respawned MRAC joining a run under way: no kick (``AdaptiveLaw.start_from``)."""
+"""A respawned MRAC joining a run under way: no kick (``Engagement.join``)."""
+from cg_mrac.engagement import Engagement
 from cg_mrac.laws import make_law
 from cg_plant.reference import reference_value
 from cg_sim.scenario import SCENARIOS
@@ -29,12 +30,16 @@ def _fly(law_name: str, *, start_from: bool, kill_s: float = 2.2, back_s: float 
     """
     Fly SCENARIO; the MRAC dies at ``kill_s`` and a fresh one joins at ``back_s``.
 
+    ``start_from``: the new one joins as mrac_node does (``Engagement.join``); else it starts
+    at rest and at full authority (what a respawn did before issue 23).
+
     Between the two the plant flies on u_bl alone (the graph's fallback). Returns (t, alpha).
     """
     sc = SCENARIO
     plant, baseline = sc.plant.make_plant(), sc.baseline.make_controller()
     settings = sc.mrac if law_name == 'paper' else None  # the others: their own tuning
     law = make_law(law_name, settings)
+    engagement = Engagement(law)
     t = np.arange(sc.n_steps) * DT
     alpha = np.zeros(sc.n_steps)
     u_prev = 0.0
@@ -44,10 +49,11 @@ def _fly(law_name: str, *, start_from: bool, kill_s: float = 2.2, back_s: float 
         u = baseline.step(y, r, DT).u_bl
         if k == round(back_s / DT):
             law = make_law(law_name, settings)
-            if start_from:
-                law.start_from(y, r, DT, u_prev)
+            engagement = Engagement(law)
+            if start_from:  # as mrac_node joins: from the sensed state, fading in
+                engagement.join(y, r, DT, u_prev)
         if k < round(kill_s / DT) or k >= round(back_s / DT):
-            u += law.step(y, r, DT, u_prev).u_ad
+            u += engagement.apply(law.step(y, r, DT, u_prev).u_ad, DT)
         u_prev = plant.step(u).elevator
         alpha[k] = plant.x[0]
     return t, alpha
