@@ -50,8 +50,8 @@ import signal
 import sys
 from typing import Any, Callable, NoReturn
 
-__all__ = ['EXIT_INTERRUPTED', 'STACKS_SIGNAL', 'STOP_SIGNALS', 'catch_stop_signals', 'run_node',
-           'run_tool', 'stop_signal']
+__all__ = ['EXIT_INTERRUPTED', 'STACKS_SIGNAL', 'STOP_SIGNALS', 'STOP_STACKS_AFTER_S',
+           'catch_stop_signals', 'run_node', 'run_tool', 'stop_signal']
 
 #: The signals that end a node cleanly.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -61,6 +61,10 @@ EXIT_INTERRUPTED = 128 + signal.SIGINT
 #: (``faulthandler``; it works while a thread holds the GIL in C code). The supervisor sends it
 #: to a node that did not stop in time, before it kills it.
 STACKS_SIGNAL = signal.SIGUSR1
+#: A node still running this long after its first SIGINT/SIGTERM prints every thread's stack to
+#: stderr, once, and runs on: where a node that does not stop hangs, before ``ros2 launch``
+#: kills it (SIGTERM after 5 s, which changes nothing here, SIGKILL after 15 s).
+STOP_STACKS_AFTER_S = 10.0
 
 #: What ``load`` returns: the node's or tool's ``main`` (its return value is the exit code).
 Main = Callable[[], Any]
@@ -71,6 +75,8 @@ _received: list[int] = []
 def _note(signum: int, _frame: object) -> None:
     if not _received:
         _received.append(signum)
+        # faulthandler's own thread: it prints even while the main thread is stuck in C code
+        faulthandler.dump_traceback_later(STOP_STACKS_AFTER_S)
 
 
 def catch_stop_signals() -> None:
