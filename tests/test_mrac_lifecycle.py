@@ -203,5 +203,9 @@ def test_disengage_and_engage_in_real_time_with_the_recorder(tmp_path):
     quiet = (t > t_off + fade_ns + int(0.1 * S)) & (t < t_on)
     assert quiet.sum() > 500 and np.all(applied['u_ad'][quiet] == 0.0)
     assert np.all(applied['mrac_ok'] == 1.0)
+    # the plant's own record of the engagement: disengaged, never lost
+    assert np.all(applied['mrac_engaged'][quiet] == 0.0)
+    assert np.all(applied['mrac_engaged'][t < t_off - int(0.1 * S)] == 1.0)
+    assert np.all(applied['mrac_engaged'][t > t_on + int(0.1 * S)] == 1.0)
     envelope = np.max(np.abs(simulate(_scenario(40.0).replace(mrac_enabled=False)).alpha))
     assert np.max(np.abs(applied['alpha_true'])) <= envelope + 0.002, envelope

@@ -46,6 +46,7 @@ from typing import Callable, Sequence
 
 from cg_mrac.design import design_mrac
 from cg_mrac.elementwise import ARRAY
+from cg_mrac.engagement import BatchEngagement
 from cg_mrac.law_core import LawCore, StepResult
 from cg_mrac.laws import law_settings, LAWS
 from cg_plant.actuator import chain_row, chain_step, delay_split
@@ -206,8 +207,11 @@ class _LawGroups:
             whole = len(idx) == B  # one group: whole arrays, no gather / scatter
             self.groups.append((core, None if whole else np.array(idx)))
         self.on = np.array([sc.mrac_enabled for sc in scs])
-        #: adaptation on (MRAC on, adaptation_enabled, not frozen)
-        self.adapting = self.on & np.array([c.adaptation_enabled for c in self.settings])
+        #: may adapt (MRAC on, adaptation_enabled, not frozen)
+        self.can_adapt = self.on & np.array([c.adaptation_enabled for c in self.settings])
+        self.held = np.zeros(B, dtype=bool)  # disengaged (mrac_schedule): the gains held
+        #: adaptation on now (can_adapt, not held)
+        self.adapting = self.can_adapt.copy()
         self.B = B
 
     def gains(self) -> tuple[np.ndarray, ...]:
@@ -243,7 +247,30 @@ class _LawGroups:
         """Back to the initial state for the scenarios where ``mask`` holds."""
         for core, idx in self.groups:
             core.zero(mask if idx is None else mask[idx])
-        self.adapting = self.adapting & ~mask
+        self.can_adapt = self.can_adapt & ~mask
+        self.adapting = self.can_adapt & ~self.held
+
+    # the engagement's calls (cg_mrac.engagement.BatchEngagement), arrays of B
+    def start_from(self, y0, y1, r, u_prev, dt_s: float, mask) -> None:
+        """Start the reference models from the sensed state where ``mask`` holds."""
+        for core, idx in self.groups:
+            if idx is None:
+                core.start_from(y0, y1, r, u_prev, dt_s, mask)
+            else:
+                core.start_from(y0[idx], y1[idx], r[idx], u_prev[idx], dt_s, mask[idx])
+
+    def reset_gains(self, mask) -> None:
+        """Zero the gains where ``mask`` holds."""
+        for core, idx in self.groups:
+            core.reset_gains(mask if idx is None else mask[idx])
+
+    def hold_gains(self, held) -> None:
+        """Hold the gains where ``held`` holds (those of frozen scenarios stay held)."""
+        self.held = np.asarray(held, dtype=bool)
+        self.adapting = self.can_adapt & ~self.held
+        for core, idx in self.groups:
+            h = ~self.adapting  # a frozen scenario's core must not adapt again either
+            core.hold_gains(h if idx is None else h[idx])
 
 
 _OUT_FIELDS = ('u_ad', 'e0', 'e1', 'e_norm', 'e_dz', 'in_deadzone', 'projecting', 'K_z0',
@@ -299,7 +326,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
         Also return the full histories (alpha, q, y_alpha, y_q, r, u_bl, u_ad, u, K_z0, K_z1,
         K_r, K_i, K_u, e_norm, in_deadzone, projecting, deflection: the servo's at t_k, 0
         without one; a21_hat, a22_hat, b2_hat, change: the composite law's estimator; dead_zone,
-        e_dz, m: the dead-zone test), each (B, n).
+        e_dz, m: the dead-zone test; engaged: 1 while the augmentation is engaged,
+        ``mrac_schedule``), each (B, n).
     chunk_steps : int
         Steps per block of precomputed reference, c.g. and noise values.
     progress : callable, optional
@@ -309,10 +337,6 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     scs = list(scenarios)
     if not scs:
         raise ValueError('run_batch needs at least one scenario')
-    scheduled = [sc.name for sc in scs if sc.mrac_schedule]
-    if scheduled:
-        raise ValueError(f'run_batch: {scheduled[:3]} have an mrac_schedule, which the batched '
-                         'kernel does not fly; run them with cg_sim.simulate')
     B = len(scs)
     dt_s, n = scs[0].plant.dt_s, scs[0].n_steps
     dt_ns = scs[0].plant.dt_ns
@@ -341,6 +365,13 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     k_i = np.array([sc.baseline.k_i for sc in scs], dtype=float)
     Ab, Bb = zoh(bd.A_cl, bd.B_cl, dt_s)
     laws = _LawGroups(scs, design_mrac())
+    # engage / disengage (Scenario.mrac_schedule): sample -> (engage where, disengage where)
+    events: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for i, sc in enumerate(scs):
+        for k_event, engaged in sc.mrac_events().items():
+            masks = events.setdefault(k_event, (np.zeros(B, dtype=bool), np.zeros(B, dtype=bool)))
+            masks[0 if engaged else 1][i] = True
+    engagement = BatchEngagement(laws) if events else None
 
     # plant, reference, noise sources
     table = _PlantTable(dt_s)
@@ -410,7 +441,8 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
     nom_i, bl_i = np.where(has_nom, nom, 0), np.where(has_bl, bli, 0)
     hist_names = ('alpha', 'q', 'y_alpha', 'y_q', 'r', 'u_bl', 'u_ad', 'u', 'K_z0', 'K_z1',
                   'K_r', 'K_i', 'K_u', 'e_norm', 'in_deadzone', 'projecting', 'deflection',
-                  'a21_hat', 'a22_hat', 'b2_hat', 'change', 'dead_zone', 'e_dz', 'm')
+                  'a21_hat', 'a22_hat', 'b2_hat', 'change', 'dead_zone', 'e_dz', 'm',
+                  'engaged')
     hist = {k: np.zeros((B, n)) for k in hist_names} if record else {}
 
     on = laws.on
@@ -467,8 +499,12 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
             x_ref0, x_ref1 = (Ab_[0] * x_ref0 + Ab_[1] * x_ref1 + Bb_[0] * r,
                               Ab_[2] * x_ref0 + Ab_[3] * x_ref1 + Bb_[1] * r)
             # MRAC (cg_mrac.law_core, the code AdaptiveLaw.step runs)
+            if k in events:  # as simulate(): Engagement.engage / disengage, then the step
+                engage, disengage = events[k]
+                engagement.engage(engage, y0, y1, r, u_prev, dt_s)
+                engagement.disengage(disengage)
             o = laws.step(y0, y1, r, u_prev, dt_s)
-            u_ad = o.u_ad
+            u_ad = o.u_ad if engagement is None else engagement.apply(o.u_ad, dt_s)
             if record:
                 k_prev = (o.K_z0, o.K_z1, o.K_r, o.K_i, o.K_u)
             b_go[j] = ~o.in_deadzone & laws.adapting
@@ -515,6 +551,7 @@ def run_batch(scenarios: Sequence[Scenario], *, window_s: float | None = None,
                 hist['dead_zone'][:, k] = np.where(on, o.dead_zone, 0.0)
                 hist['e_dz'][:, k] = o.e_dz
                 hist['m'][:, k] = o.m
+                hist['engaged'][:, k] = on if engagement is None else on & engagement.engaged
             if (k + 1) % win == 0:
                 w = k // win
                 acc_kz[:, w, 0], acc_kz[:, w, 1], acc['K_r'][:, w], acc['K_i'][:, w], \

@@ -87,6 +87,29 @@ CHAINED = [
 ]
 
 
+#: Engage / disengage (Scenario.mrac_schedule): fades, gains kept or zeroed, at once, with
+#: noise, input-aware and nominal-loop laws, beside scenarios without a schedule.
+FADES = {'engage_time_s': 0.3, 'disengage_time_s': 0.2}
+SCHEDULED = [
+    BASE.replace(mrac_schedule=((0.55, False), (1.2, True)), mrac=FADES),
+    BASE.replace(mrac_schedule=((0.55, False), (1.2, True)),
+                 mrac=dict(FADES, engage_keep_gains=False)),
+    BASE.replace(mrac_schedule=((0.3, False), (0.9, True), (1.5, False)),
+                 mrac={'engage_time_s': 0.0, 'disengage_time_s': 0.0}),
+    BASE.replace(law='composite', plant=dict(NOISE, seed=21), mrac=FADES,
+                 mrac_schedule=((0.8, False), (1.3, True))),
+    BASE.replace(law='composite', plant={'servo_enabled': True}, reference=BIG,
+                 mrac_schedule=((0.75, False), (1.25, True)),
+                 mrac={'engage_time_s': 0.1, 'disengage_time_s': 0.4,
+                       'engage_keep_gains': False}),
+    BASE.replace(law='normalised_nominal', plant=dict(NOISE, seed=23),
+                 mrac=dict(FADES, gamma_n=5.0, epsilon_n=0.05),
+                 mrac_schedule=((0.45, False), (1.05, True))),
+    BASE.replace(law='composite', plant=dict(NOISE, seed=21), mrac=FADES),
+    BASE,
+]
+
+
 @pytest.fixture(scope='module')
 def mixed_batch():
     return run_batch(MIXED, record=True, window_s=0.5, chunk_steps=700)
@@ -134,6 +157,24 @@ def test_batched_delay_and_servo_equal_one_at_a_time_exactly():
                      window_s=0.5).history['alpha'][0]
     assert np.array_equal(h['alpha'][9][:1001], free[:1001])
     assert np.max(np.abs(h['alpha'][9][1001:] - free[1001:])) > 1e-3
+
+
+def test_scheduled_engage_and_disengage_equal_one_at_a_time_exactly():
+    h = run_batch(SCHEDULED, record=True, window_s=0.5, chunk_steps=500).history
+    for i, sc in enumerate(SCHEDULED):
+        run = simulate(sc)
+        for name in FIELDS + ('engaged', 'K_u'):
+            np.testing.assert_allclose(h[name][i], getattr(run, name), rtol=0, atol=0,
+                                       err_msg=f'scenario {i} ({sc.law}), {name}')
+        np.testing.assert_allclose(h['K_z0'][i], run.K_z[:, 0], rtol=0, atol=0)
+    # not vacuous: each schedule disengaged (u_ad exactly 0 once faded out) and engaged again,
+    # the fades lie between, and zeroed gains differ from kept ones
+    for i, sc in enumerate(SCHEDULED[:6]):
+        off = h['engaged'][i] == 0.0
+        assert off.any() and h['engaged'][i][-1] == float(sc.mrac_schedule[-1][1])
+        assert np.any(h['u_ad'][i][off] == 0.0) and np.any(h['u_ad'][i][~off] != 0.0)
+    assert np.any(h['K_r'][0] != h['K_r'][1])
+    assert not np.array_equal(h['alpha'][3], h['alpha'][6])  # the same run, unscheduled
 
 
 def test_integral_gain_history_matches_the_law(mixed_batch):

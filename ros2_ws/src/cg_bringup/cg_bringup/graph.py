@@ -162,7 +162,8 @@ def scenario_params(scenario: Scenario) -> dict[str, dict[str, dict[str, Any]]]:
     if scenario.mrac_schedule:
         raise ParameterError(
             f'scenario {scenario.name!r}: mrac_schedule (engage/disengage times) is flown '
-            'in-process only (cg_sim.simulate); the graph has no scheduled engagement')
+            'in-process only (cg_sim.simulate, the study kernel); in the graph, engage and '
+            'disengage with ros2 lifecycle set /mrac activate|deactivate')
     dt = {'dt_s': scenario.plant.dt_s}
     plant = dataclasses.asdict(scenario.plant)
     plant.update(duration_s=float(scenario.duration_s), mrac_enabled=scenario.mrac_enabled)

@@ -145,7 +145,10 @@ class PitchEstimator:
             self.noise_weight = z()
             self.sigma2 = [z(), z()]
             self._k = None
+            self._restart = None
             return
+        # a batch restarts the scenarios where mask holds at their next sample (update)
+        self._restart = mask if self._restart is None else self._restart | mask
         w = self.ops.where
         for name in ('R', 'c', 'f', 'd_prev', 'd1_prev', 'noise_var', 'sigma2'):
             setattr(self, name, [w(mask, 0.0, v) for v in getattr(self, name)])
@@ -171,6 +174,24 @@ class PitchEstimator:
             self.prior = self.prior + PRIOR_FLOOR
             self.y_prev = [y0, y1]
             return
+        restart, self._restart = self._restart, None
+        kept = None if restart is None else {
+            name: list(getattr(self, name)) if isinstance(getattr(self, name), list)
+            else getattr(self, name) for name in _STATE}
+        self._advance(y0, y1, u_prev, zeta, dt_s, k, m0, prior_weight, change_threshold,
+                      model_tolerance)
+        if kept is not None:  # what a whole reset's first sample does (above), where restarted
+            w = ops.where
+            for name, old in kept.items():
+                new = getattr(self, name)
+                setattr(self, name, [_where_each(restart, a, b, w) for a, b in zip(old, new)]
+                        if isinstance(old, list) else w(restart, old, new))
+            self.prior = w(restart, kept['prior'] + PRIOR_FLOOR, self.prior)
+
+    def _advance(self, y0, y1, u_prev, zeta, dt_s: float, k: EstimatorConstants, m0,
+                 prior_weight, change_threshold, model_tolerance) -> None:
+        """``update`` once started: the noise estimate, the IV sums and the estimate."""
+        ops = self.ops
         self._k = k
         yp0, yp1 = self.y_prev
         th0, th1, th2 = self.theta
@@ -232,6 +253,18 @@ class PitchEstimator:
         self.theta = [ops.where(ops.isfinite(v), ops.minimum(ops.maximum(v, lo), hi), t0)
                       for v, lo, hi, t0 in zip(new, k.lo, k.hi, k.theta0)]
         self.y_prev = [y0, y1]
+
+
+#: The estimator's state that a sample changes, but the first after a reset does not.
+_STATE = ('R', 'c', 'f', 'd_prev', 'd1_prev', 'sq', 'noise_var', 'sigma2', 'theta', 'nu_mean',
+          'nu_ms', 't_ms', 'm2_mean', 'noise_weight', 'prior', 'change')
+
+
+def _where_each(mask, old, new, where):
+    """``where(mask, old, new)``, entry by entry for the tuples of ``sq``."""
+    if isinstance(old, tuple):
+        return tuple(where(mask, a, b) for a, b in zip(old, new))
+    return where(mask, old, new)
 
 
 def _solve3(A, b, ops: Ops):

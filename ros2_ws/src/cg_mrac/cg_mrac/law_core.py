@@ -221,39 +221,58 @@ class LawCore:
         self.zeta_prev = [z(), z()]
         self.estimator = PitchEstimator(self.ops, z) if self.cls.composite else None
 
-    def start_from(self, y0, y1, r, u_prev, dt_s: float) -> None:
+    def start_from(self, y0, y1, r, u_prev, dt_s: float, mask=None) -> None:
         """
         Start the reference model from the sensed state, so that the error is zero now.
 
-        For a law that joins a run under way (a respawned MRAC): a reference model at rest while
-        the aircraft holds alpha = r would make the error as large as the command, and the
-        first samples' adaptation a kick. The nominal loop (``nominal_reference`` laws) starts
-        at the sensed [alpha, q] and ``u_prev``, its baseline reference at rest for ``r`` and
-        its integral at zero, the nominal loop's equilibrium; the error integral and the
-        filters start from the signals of now. The gains and the estimate are kept. ``dt_s``:
-        the sample time the law is stepped at. Scalars (the node's law, ``SCALAR``) only.
+        For a law that joins a run under way (a respawned MRAC) or is engaged again: a reference
+        model at rest while the aircraft holds alpha = r would make the error as large as the
+        command, and the first samples' adaptation a kick. The nominal loop
+        (``nominal_reference`` laws) starts at the sensed [alpha, q] and ``u_prev``, its
+        baseline reference at rest for ``r`` and its integral at zero, the nominal loop's
+        equilibrium; the error integral and the filters start from the signals of now. The gains
+        and the estimate are kept. ``dt_s``: the sample time the law is stepped at. A batch
+        starts the scenarios where ``mask`` holds (None: all) and keeps the others.
         """
+        if not self.cls.uses_input:
+            u_prev = 0.0
         z1d = self.T10 * y0 + self.T11 * y1
         z1 = z1d + self.b_force * u_prev if self.cls.uses_input else z1d
+        new: dict[str, Any] = {}
         if self.cls.nominal_reference:
             _, _, g1 = self._nominal_loop(dt_s)
-            self.nominal = [y0, y1, 0.0, self.x_ref_ss[0] * r, self.x_ref_ss[1] * r, u_prev]
-            self.zeta_prev = [y0, y1]
-            self.z_m0 = y0
-            self.z_m1 = g1[0] * y0 + g1[1] * y1 + g1[5] * u_prev
+            new['nominal'] = [y0, y1, 0.0, self.x_ref_ss[0] * r, self.x_ref_ss[1] * r, u_prev]
+            new['zeta_prev'] = [y0, y1]
+            new['z_m0'] = y0
+            new['z_m1'] = g1[0] * y0 + g1[1] * y1 + g1[5] * u_prev
         else:
-            self.z_m0, self.z_m1 = y0, z1
-        self.e_I = 0.0
+            new['z_m0'], new['z_m1'] = y0, z1
+        new['e_I'] = 0.0
         # u_bl with a zero integral (composite), else r: the last regressor entry
         last = -(self.K0 * y0 + self.K1 * y1) + self.F * r if self.cls.composite else r
-        self.filt = [0.0, 0.0, 0.0, y0, z1d if self.cls.composite else z1, last]
+        new['filt'] = [0.0, 0.0, 0.0, y0, z1d if self.cls.composite else z1, last]
+        for name, value in new.items():
+            setattr(self, name, self._masked(mask, value, getattr(self, name)))
 
-    def reset_gains(self) -> None:
-        """Zero the gains (and what the estimator learnt), keeping the reference model running."""
-        z = self._zero
-        self.K_z0, self.K_z1, self.K_r, self.K_i, self.K_u = z(), z(), z(), z(), z()
+    def reset_gains(self, mask=None) -> None:
+        """
+        Zero the gains (and what the estimator learnt), keeping the reference model running.
+
+        A batch zeroes those of the scenarios where ``mask`` holds (None: all).
+        """
+        for name in ('K_z0', 'K_z1', 'K_r', 'K_i', 'K_u'):
+            setattr(self, name, self._masked(mask, self._zero(), getattr(self, name)))
         if self.estimator is not None:
-            self.estimator.reset()
+            self.estimator.reset(mask)
+
+    @staticmethod
+    def _masked(mask, new: Any, old: Any) -> Any:
+        """Return ``new`` where ``mask`` holds, else ``old`` (lists entry by entry; None: new)."""
+        if mask is None:
+            return new
+        if isinstance(new, list):
+            return [np.where(mask, a, b) for a, b in zip(new, old)]
+        return np.where(mask, new, old)
 
     def zero(self, mask) -> None:
         """Batch only: put the scenarios where ``mask`` holds back to the initial state."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+import math
 from typing import Any, Mapping
 
 from cg_baseline.settings import BaselineSettings
@@ -52,7 +53,8 @@ class Scenario:
     mrac_schedule : ((t_s, engaged), ...): from time t_s (s) on, the augmentation is engaged
         (True) or disengaged (False), with the fades and gain choice of ``mrac``
         (``cg_mrac.engagement``); it starts engaged. Times increase, within the run.
-        In-process only (``simulate``) until the MRAC node is a lifecycle node.
+        In-process (``simulate``, the batched study kernel); in the graph the transitions are
+        the MRAC lifecycle node's.
 
     """
 
@@ -79,6 +81,11 @@ class Scenario:
     def n_steps(self) -> int:
         """Return the number of samples in the run."""
         return int(round(self.duration_s / self.plant.dt_s))
+
+    def mrac_events(self) -> dict[int, bool]:
+        """``mrac_schedule`` by sample: the first sample at or after each time -> engaged."""
+        return {int(math.ceil(t_s / self.plant.dt_s - 1e-9)): engaged
+                for t_s, engaged in self.mrac_schedule}
 
     def replace(self, **changes: Any) -> 'Scenario':
         """

@@ -24,7 +24,6 @@ The node graph runs exactly this sequence in lock-step, one message exchange per
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-import math
 
 from cg_mrac.engagement import Engagement
 from cg_mrac.laws import make_law
@@ -95,9 +94,7 @@ def simulate(scenario: Scenario) -> SimResult:
     baseline = scenario.baseline.make_controller()
     law = make_law(scenario.law, scenario.mrac) if scenario.mrac_enabled else None
     engagement = Engagement(law) if law is not None else None
-    # the schedule by step: the first step at or after each time
-    events = {int(math.ceil(t_s / scenario.plant.dt_s - 1e-9)): engaged
-              for t_s, engaged in scenario.mrac_schedule}
+    events = scenario.mrac_events()
     dt_s, dt_ns, n = scenario.plant.dt_s, scenario.plant.dt_ns, scenario.n_steps
     names = ('t', 'alpha', 'q', 'y_alpha', 'y_q', 'r', 'y_ref', 'u_bl', 'u_ad', 'u', 'K_r',
              'e_norm', 's', 'dead_zone', 'K_u', 'engaged')
