@@ -276,14 +276,12 @@ class LawCore:
 
     def zero(self, mask) -> None:
         """Batch only: put the scenarios where ``mask`` holds back to the initial state."""
-        w = np.where
-        for name in ('K_z0', 'K_z1', 'K_r', 'K_i', 'K_u', 'z_m0', 'z_m1', 'x_i', 'e_I',
-                     'noise_var', 'noise_weight'):
-            setattr(self, name, w(mask, 0.0, getattr(self, name)))
+        self.reset_gains(mask)  # the gains and the estimator
+        for name in ('z_m0', 'z_m1', 'x_i', 'e_I', 'noise_var', 'noise_weight'):
+            setattr(self, name, self._masked(mask, 0.0, getattr(self, name)))
         for name in ('filt', 'nominal', 'zeta_prev'):
-            setattr(self, name, [w(mask, 0.0, v) for v in getattr(self, name)])
-        if self.estimator is not None:
-            self.estimator.reset(mask)
+            old = getattr(self, name)
+            setattr(self, name, self._masked(mask, [0.0] * len(old), old))
         self.adapt = self.adapt & ~mask
         self.any_adapt = bool(np.any(self.adapt))
 
